@@ -116,7 +116,7 @@ def test_no_flag_words_outside_the_cli():
     """Library messages name Python parameters; only the CLI speaks in flags."""
     offenders = []
     for name, path in MODULES.items():
-        if name == "motionbase.cli":
+        if name == "motionbase.cli" or name.startswith("motionbase.cli."):
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Raise) and node.exc is not None:

@@ -1,0 +1,20 @@
+"""The ``motionbase`` command line.
+
+The CLI only parses arguments, calls the library and prints; every user error
+is a :class:`~motionbase.errors.MotionbaseError` and ends as one line on stderr
+with exit code 2.
+
+* :mod:`motionbase.cli.app`: the Typer app, the flag vocabulary of errors
+  (:data:`~motionbase.cli.app.FLAG_FOR_PARAMETER`), shared options and helpers,
+  and the core commands (``rig``, ``ik``, ``fk``, ``cue``, ``identify``, ``demo``,
+  ``report``, ``drive``, ``stream``);
+* :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``.
+
+A new command lives in its own module here, registers on ``app`` (or a
+sub-app) from :mod:`motionbase.cli.app`, and is imported below.
+"""
+
+from motionbase.cli import experiments  # noqa: F401  (registers its commands)
+from motionbase.cli.app import FLAG_FOR_PARAMETER, app, flag_words, main
+
+__all__ = ["FLAG_FOR_PARAMETER", "app", "flag_words", "main"]

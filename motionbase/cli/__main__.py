@@ -1,0 +1,5 @@
+"""``python -m motionbase.cli``."""
+
+from motionbase.cli import main
+
+main()

@@ -1,0 +1,114 @@
+"""``motionbase experiment ...``: the papers' studies and motionbase's own (registered on :data:`experiment_app`)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from motionbase.cli.app import (
+    NoReportOption,
+    _and_report,
+    _check_out_dir,
+    _fmt_or_dash,
+    _Progress,
+    _user_errors,
+    console,
+    experiment_app,
+)
+from motionbase.hydraulic.plants import PlantKind
+
+
+@experiment_app.command("hydraulic-robustness")
+@_user_errors
+def hydraulic_robustness_command(
+    out: Annotated[str, typer.Option("--out", help="Output directory.")] = "hydraulic-robustness",
+    plant: Annotated[
+        PlantKind, typer.Option("--plant", help="analytic (fast) or mujoco (multibody).")
+    ] = PlantKind.ANALYTIC,
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Seconds of each run (default: the trajectory's 6 s).")
+    ] = None,
+    cases: Annotated[
+        Optional[str], typer.Option("--cases", help="Comma-separated subset of A-M (default all).")
+    ] = None,
+    no_report: NoReportOption = False,
+) -> None:
+    """Paper 002's 13-case robustness study of the model-based controller (Table 1, A-M)."""
+    from motionbase.experiments.hydraulic_robustness import run_hydraulic_robustness
+
+    plant = plant.value
+    _check_out_dir(out)
+    started = time.perf_counter()
+    selected = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
+    with _Progress(f"hydraulic robustness ({plant})") as bar:
+        progress = bar.update
+        rows = run_hydraulic_robustness(
+            out, plant=plant, duration_s=duration, cases=selected, progress=progress, report=not no_report
+        )
+    table = Table("case", "e_p (mm)", "e_v (mm/s)", "paper e_p (mm)", "paper e_v (mm/s)")
+    for row in rows:
+        table.add_row(
+            row["case"],
+            f"{row['e_p_mm']:.3g}",
+            f"{row['e_v_mm_s']:.3g}",
+            f"{row['paper_e_p_mm']:g}",
+            f"{row['paper_e_v_mm_s']:g}",
+        )
+    console.print(table)
+    console.print(f"case descriptions: {out}/table.md", highlight=False)
+    summary_path = Path(out) / "summary.json"
+    if summary_path.exists():
+        conclusions = json.loads(summary_path.read_text()).get("conclusions", {})
+        held = [k for k, v in conclusions.items() if v is True]
+        failed = [k for k, v in conclusions.items() if v is False]
+        console.print(
+            f"paper 002's conclusions holding: {len(held)}/{len(held) + len(failed)}"
+            + (f"; not holding: {', '.join(failed)}" if failed else ""),
+            highlight=False,
+        )
+    console.print(
+        f"wrote {out}/table.csv, table.md, summary.json, figures{_and_report(no_report)} in "
+        f"{time.perf_counter() - started:.1f} s",
+        highlight=False,
+    )
+
+
+@experiment_app.command("rotary-rig")
+@_user_errors
+def rotary_rig_command(
+    out: Annotated[str, typer.Option("--out", help="Output directory.")] = "rotary-rig",
+    quick: Annotated[bool, typer.Option("--quick", help="Shorter signals (a few seconds in all).")] = False,
+    no_report: NoReportOption = False,
+) -> None:
+    """Paper 001's workflow on the simulated 3-DOF rig: identify, validate, tune, step/chirp, rate limits,
+    manoeuvres."""
+    from motionbase.experiments.rotary_rig import run_rotary_rig
+
+    _check_out_dir(out)
+    started = time.perf_counter()
+    with _Progress("rotary rig") as bar:
+        progress = bar.update
+        summary = run_rotary_rig(Path(out), quick=quick, progress=progress, report=not no_report)
+    table = Table("axis", "fit (%)", "rise (s)", "settling (s)", "overshoot (%)", "rate + (deg/s)", "rate - (deg/s)")
+    for axis in ("roll", "pitch", "yaw"):
+        step, rates = summary["step"][axis], summary["rate_limits_deg_s"][axis]
+        table.add_row(
+            axis,
+            _fmt_or_dash(summary["fit_pct"][axis], ".1f"),
+            _fmt_or_dash(step["rise_s"], ".2f"),
+            _fmt_or_dash(step["settling_s"], ".2f"),
+            _fmt_or_dash(step["overshoot_pct"], ".2f"),
+            _fmt_or_dash(rates["positive"], ".2f"),
+            _fmt_or_dash(rates["negative"], ".2f"),
+        )
+    console.print(table)
+    console.print(
+        f"wrote {out}/summary.json, models, tables 1-2, manoeuvres, figures{_and_report(no_report)} in "
+        f"{time.perf_counter() - started:.1f} s",
+        highlight=False,
+    )
