@@ -3,8 +3,15 @@
 A cue run directory holds ``summary.json`` (:func:`~motionbase.cueing.pipeline.cue_summary`)
 and ``cue.parquet`` or ``cue.csv`` (columns :data:`~motionbase.cueing.pipeline.CUE_COLUMNS`).
 Its report shows the platform poses in 3D; vehicle against simulator cues,
-actuator lengths, velocities and accelerations against the limits, the pose;
-actuator use, limit violations, cue quality and false cues.
+raw and as the pilot perceives them (:func:`perceived_panels`: both through
+the vestibular model, with the false-cue intervals of
+:func:`motionbase.cueing.quality.false_cues` shaded), actuator lengths,
+velocities and accelerations against the limits, the pose; actuator use, limit
+violations, cue quality and false cues.
+
+The perceived cues are computed when the report is built, from the vehicle
+and simulator columns of the cue table, so every cue run has them, whenever it
+was written.
 
 The demo (:func:`motionbase.experiments.demo.run_demo`) writes a cue run too,
 with the closed loop's results added: the columns ``error_1..6`` (m, shown as
@@ -19,7 +26,10 @@ import numpy as np
 import pandas as pd
 
 from motionbase import presets
-from motionbase.errors import ConfigError, DataError
+from motionbase.cueing import quality as cq
+from motionbase.cueing.perception import AXES, DEFAULT_MODEL, VestibularModel, perceive, rest_output, vestibular_model
+from motionbase.errors import ConfigError, DataError, MotionbaseError
+from motionbase.motion import VehicleMotion
 from motionbase.platform.rig import StewartRig
 from motionbase.report.content import (
     Cell,
@@ -28,6 +38,7 @@ from motionbase.report.content import (
     RigArgument,
     RigMotion,
     Series,
+    Shading,
     Table,
     register_run_kind,
 )
@@ -52,19 +63,40 @@ from motionbase.report.tables import (
     version_text,
 )
 
-__all__ = ["AXIS_UNITS", "LIMIT_UNITS", "TRACKING_LABELS", "cue_content", "delay_text", "motion_panels"]
+__all__ = [
+    "AXIS_UNITS",
+    "FALSE_CUE_COLOUR",
+    "LIMIT_UNITS",
+    "TRACKING_LABELS",
+    "cue_content",
+    "delay_text",
+    "false_cue_shading",
+    "motion_panels",
+    "perceived_panels",
+    "perception_name",
+]
+
+#: Translucent red of the false-cue shading.
+FALSE_CUE_COLOUR = "rgba(214, 39, 40, 0.18)"
+#: Column suffixes of the cue axes, in the order of :data:`motionbase.cueing.perception.AXES`.
+_CUE_NAMES = ("f_x", "f_y", "f_z", "p", "q", "r")
 
 
 def motion_panels(
-    frame: pd.DataFrame, path: Path, rig: StewartRig, pose: np.ndarray, lengths: np.ndarray
+    frame: pd.DataFrame,
+    path: Path,
+    rig: StewartRig,
+    pose: np.ndarray,
+    lengths: np.ndarray,
+    perceived: tuple[Panel, ...] = (),
 ) -> tuple[Panel, ...]:
     """The time-series panels of whatever a run's table holds, in the columns of
     :data:`motionbase.cueing.pipeline.CUE_COLUMNS` (plus ``error_1..6``, m, when present).
 
-    Vehicle against simulator specific force (m/s²) and rate (deg/s) per axis;
-    actuator lengths, velocities and accelerations against the rig's limits;
-    platform pose; tracking errors.  Shared by the run kinds whose tables use
-    these names.
+    Vehicle against simulator specific force (m/s²) and rate (deg/s) per axis,
+    then the ``perceived`` panels (:func:`perceived_panels`); actuator lengths,
+    velocities and accelerations against the rig's limits; platform pose;
+    tracking errors.  Shared by the run kinds whose tables use these names.
     """
     lim = rig.limits
     t = frame["t"].to_numpy(dtype=float)
@@ -92,6 +124,7 @@ def motion_panels(
                         ),
                     )
                 )
+    panels += perceived
     t_ends = np.array([t[0], t[-1]])
     panels.append(actuator_panel("actuator lengths", "m", lengths, t_ends, lim.min_length, lim.max_length, wide=True))
     for column, title, unit, limit in (
@@ -116,6 +149,107 @@ def motion_panels(
                 wide=True,
             )
         )
+    return tuple(panels)
+
+
+def perception_name(summary: dict) -> str:
+    """The vestibular model a run's perceived cues go through: the one its summary names, else the default.
+
+    A summary may name it as ``"perception"`` (a preset name or TOML path, or a
+    table with a ``"name"``); the pipeline's summaries name none and compute their
+    perceived metrics with :data:`motionbase.cueing.perception.DEFAULT_MODEL`.
+
+    Examples
+    --------
+    >>> perception_name({}), perception_name({"perception": "young-meiry-1968"})
+    ('telban-cardullo-2005', 'young-meiry-1968')
+    """
+    named = summary.get("perception")
+    if isinstance(named, dict):
+        named = named.get("name")
+    return named if isinstance(named, str) and named else DEFAULT_MODEL
+
+
+def _cue_motion(frame: pd.DataFrame, prefix: str, path: Path) -> VehicleMotion:
+    """The ``vehicle_*`` or ``sim_*`` cue columns as a motion (specific force, rates; the rest zero)."""
+    cue = columns(frame, [f"{prefix}_{n}" for n in _CUE_NAMES], path)
+    zeros = np.zeros((len(frame), 3))
+    return VehicleMotion(columns(frame, ["t"], path)[:, 0], cue[:, :3], cue[:, 3:], zeros, zeros)
+
+
+def false_cue_shading(events: dict) -> Shading:
+    """One axis's false cues as a shading: the intervals of :func:`~motionbase.cueing.quality.false_cue_events`.
+
+    Its legend entry is short, to fit beside the panel's others: "false cue",
+    "no false cue" when there are none, "false cue (first n)" when the result
+    lists only the first :data:`~motionbase.cueing.quality.MAX_EVENTS` (the
+    false-cue table counts them all).
+    """
+    intervals = tuple((float(e["start_s"]), float(e["end_s"])) for e in events["events"])
+    if not intervals:
+        name = "no false cue"
+    elif events.get("events_truncated"):
+        name = f"false cue (first {len(intervals)})"
+    else:
+        name = "false cue"
+    return Shading(name, intervals, FALSE_CUE_COLOUR)
+
+
+def perceived_panels(
+    frame: pd.DataFrame, path: Path, perception: VestibularModel | str | Path = DEFAULT_MODEL
+) -> tuple[Panel, ...]:
+    """What the pilot perceives: the aircraft's and the simulator's cue through one vestibular model.
+
+    One panel per axis, specific force left and angular rate right as in
+    :func:`motion_panels`: the vehicle's motion (``vehicle_*`` columns) and the
+    simulator's cue at the pilot's head (``sim_*``), each through
+    :func:`motionbase.cueing.perception.perceive`, as the deviation from the
+    1-g rest response (specific force, m/s²; rates have none, deg/s), and the
+    false cues of :func:`motionbase.cueing.quality.false_cues` (perceived)
+    shaded (:func:`false_cue_shading`): the series, the thresholds and the one
+    definition of the summary's false-cue table.
+
+    Parameters
+    ----------
+    frame : the run's cue table.
+    path : its file, for messages.
+    perception : the vestibular model, or its preset name or TOML path (:func:`perception_name`).
+
+    Returns
+    -------
+    tuple of Panel
+        Six panels; none when the table lacks a vehicle or simulator cue column
+        or has fewer than two samples.
+
+    Raises
+    ------
+    DataError
+        A non-finite cue column, or times that are not uniformly sampled (the
+        model's filters need one sample interval).
+    ConfigError
+        ``perception`` names no model that loads.
+    """
+    names = [f"{side}_{n}" for side in ("vehicle", "sim") for n in _CUE_NAMES]
+    if len(frame) < 2 or not all(n in frame.columns for n in names):
+        return ()
+    model = vestibular_model(perception) if isinstance(perception, (str, Path)) else perception
+    vehicle, sim = _cue_motion(frame, "vehicle", path), _cue_motion(frame, "sim", path)
+    try:
+        rest = rest_output(model)
+        seen = [np.column_stack(perceive(model, m)[1:]) - rest for m in (vehicle, sim)]
+        false = cq.false_cues(vehicle, sim, model)
+    except DataError as err:
+        raise DataError(f"{path}: perceived cues: {err}") from None
+    panels = []
+    for j in (0, 3, 1, 4, 2, 5):  # forces left, rates right, one axis per row
+        axis, name = AXES[j], _CUE_NAMES[j]
+        unit, scale = AXIS_UNITS[axis]
+        title = f"perceived specific force {name} − rest" if j < 3 else f"perceived angular rate {name}"
+        series = (
+            Series("vehicle", scale * seen[0][:, j], VEHICLE_COLOUR, group="vehicle"),
+            Series("simulator", scale * seen[1][:, j], SIMULATOR_COLOUR, group="simulator"),
+        )
+        panels.append(Panel(title, unit, series, shaded=(false_cue_shading(false[axis]["perceived"]),)))
     return tuple(panels)
 
 
@@ -149,7 +283,17 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
     lengths = columns(frame, [f"length_{j}" for j in range(1, 7)], path)
     r = resolve_rig(rig, summary, str(run_dir))
     check_rig_matches(r, t, pose, lengths)
-    panels = motion_panels(frame, path, r, pose, lengths)
+    perception = perception_name(summary)
+    not_perceived = None
+    try:
+        perceived = perceived_panels(frame, path, perception)
+    except MotionbaseError as err:  # a table the pipeline did not write: show the rest of the run
+        perceived = ()
+        not_perceived = Table("Perceived cues", ("", ""), (), f"Not shown: {err}")
+    panels = motion_panels(frame, path, r, pose, lengths, perceived)
+    tables = _cue_tables(summary, perception)
+    if not_perceived is not None:
+        tables.append(not_perceived)
 
     title = f"cue run — {summary.get('rig', r.name)} / {_cueing_name(summary, '?')}"
     return ReportContent(
@@ -158,7 +302,7 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         t=t,
         motion=RigMotion(r, t, pose),
         panels=panels,
-        tables=tuple(_cue_tables(summary)),
+        tables=tuple(tables),
         config=tuple(_config_tables(run_dir, path, summary, r)),
         headline=_cue_headline(summary, t),
         source_dir=str(run_dir),
@@ -224,13 +368,13 @@ def _cue_headline(summary: dict, t: np.ndarray) -> tuple:
     return tuple(out)
 
 
-def _cue_tables(summary: dict) -> list[Table]:
+def _cue_tables(summary: dict, perception: str = DEFAULT_MODEL) -> list[Table]:
     tables = [t for t in (_use_table(summary),) if t is not None]
     tables.append(_violations_table(summary.get("violations", [])))
     if isinstance(summary.get("cue_quality"), dict):
         tables.append(_quality_table(summary["cue_quality"]))
     if isinstance(summary.get("false_cues"), dict):
-        tables.append(_false_cue_table(summary["false_cues"]))
+        tables.append(_false_cue_table(summary["false_cues"], perception))
     tracking = summary.get("tracking")
     if isinstance(tracking, dict):
         rows = tuple(
@@ -353,7 +497,7 @@ def _quality_table(quality: dict) -> Table:
     )
 
 
-def _false_cue_table(false: dict) -> Table:
+def _false_cue_table(false: dict, perception: str = DEFAULT_MODEL) -> Table:
     rows = []
     for axis, q in false.items():
         unit, scale = AXIS_UNITS.get(axis, ("", 1.0))
@@ -383,7 +527,9 @@ def _false_cue_table(false: dict) -> Table:
         ),
         tuple(rows),
         "Intervals where the simulator cue exceeds the threshold with a sign other than the "
-        "vehicle's (or where the vehicle has no cue).",
+        "vehicle's (or where the vehicle has no cue); specific force as the deviation from 1 g at rest. "
+        f"'Perceived': both through the vestibular model {perception}; these intervals are shaded red on "
+        "the perceived-cue plots.",
     )
 
 

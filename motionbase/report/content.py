@@ -43,6 +43,7 @@ __all__ = [
     "RigMotion",
     "RunKind",
     "Series",
+    "Shading",
     "Table",
     "register_run_kind",
 ]
@@ -64,6 +65,21 @@ class Series:
 
 
 @dataclass(frozen=True, eq=False)
+class Shading:
+    """Time intervals shaded across the whole height of a panel, with one legend entry for all of them.
+
+    ``intervals`` are ``(t0, t1)`` pairs in s, ``t0 < t1``; ``color`` is any
+    CSS colour, translucent so that the lines stay visible.  A shading with no
+    intervals still gets its legend entry (its ``name`` can say so, e.g. "no
+    false cue").
+    """
+
+    name: str
+    intervals: tuple[tuple[float, float], ...]
+    color: str = "rgba(214, 39, 40, 0.18)"
+
+
+@dataclass(frozen=True, eq=False)
 class Panel:
     """One subplot of the linked time-series figure."""
 
@@ -72,6 +88,7 @@ class Panel:
     series: tuple[Series, ...]
     wide: bool = False  # spans both columns
     legend: bool = True  # a legend of its own, under the title
+    shaded: tuple[Shading, ...] = ()  # intervals shaded behind the lines (e.g. false cues)
 
 
 @dataclass(frozen=True)

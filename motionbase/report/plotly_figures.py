@@ -325,7 +325,14 @@ def series_figure(
     t: np.ndarray, panels: tuple[Panel, ...], max_points: int = MAX_POINTS, row_height: int = 190
 ) -> dict:
     """The linked time-series figure (plotly JSON): one subplot per panel, a shared x axis,
-    a time-cursor shape in each subplot (the first ``len(panels)`` shapes)."""
+    a time-cursor shape in each subplot (the first ``len(panels)`` shapes).
+
+    A panel's :attr:`~motionbase.report.content.Panel.shaded` intervals follow
+    the cursors as rectangles spanning the subplot's height, drawn below the
+    lines (``meta["shaded_shapes"]`` of them); the first rectangle of each
+    shading carries its legend entry, and a shading with no intervals gets a
+    legend-only entry.
+    """
     stride = max(1, math.ceil(len(t) / max_points))
     t_shown = t[::stride]
     dt = np.diff(t_shown)
@@ -334,7 +341,8 @@ def series_figure(
     gap_px, top_px, bottom_px = 84, 56, 45  # room for a title line and a legend line above each panel
     height = top_px + bottom_px + len(rows) * row_height + (len(rows) - 1) * gap_px
     data: list[dict] = []
-    shapes: list[dict] = []
+    shapes: list[dict] = []  # the cursors, one per panel, first (report.js moves them)
+    shaded: list[dict] = []
     annotations: list[dict] = []
     layout: dict[str, Any] = {}
     n_axis = 0
@@ -431,6 +439,42 @@ def series_figure(
                     else:
                         trace["x"] = _typed(t_shown, "f8")
                 data.append(trace)
+            for b, band in enumerate(p.shaded):
+                group = f"{n_axis}:shaded:{b}"
+                common = {"name": band.name, "legend": legend, "legendgroup": group}
+                for k, (t0, t1) in enumerate(band.intervals):
+                    shaded.append(
+                        {
+                            "type": "rect",
+                            "xref": f"x{suffix}",
+                            "yref": f"y{suffix} domain",
+                            "x0": float(t0),
+                            "x1": float(t1),
+                            "y0": 0,
+                            "y1": 1,
+                            "fillcolor": band.color,
+                            "line": {"width": 0},
+                            "layer": "below",
+                            **common,
+                            "showlegend": p.legend and k == 0,
+                        }
+                    )
+                if not band.intervals and p.legend:  # nothing shaded: the legend still says what would be
+                    data.append(
+                        {
+                            "type": "scatter",
+                            "mode": "markers",
+                            "x": [None],
+                            "y": [None],
+                            "xaxis": f"x{suffix}",
+                            "yaxis": f"y{suffix}",
+                            "marker": {"symbol": "square", "size": 11, "color": band.color},
+                            "hoverinfo": "skip",
+                            **common,
+                            "showlegend": True,
+                        }
+                    )
+    n_cursors = len(shapes)
     layout.update(
         {
             "height": height,
@@ -440,8 +484,12 @@ def series_figure(
             "plot_bgcolor": "white",
             "font": {"family": "system-ui, -apple-system, 'Segoe UI', Roboto, 'DejaVu Sans', sans-serif", "size": 12},
             "hovermode": "x",
-            "shapes": shapes,
+            "shapes": shapes + shaded,
             "annotations": annotations,
         }
     )
-    return {"data": data, "layout": layout, "meta": {"stride": stride, "cursor_shapes": len(shapes)}}
+    return {
+        "data": data,
+        "layout": layout,
+        "meta": {"stride": stride, "cursor_shapes": n_cursors, "shaded_shapes": len(shaded)},
+    }

@@ -1,6 +1,19 @@
-"""The cue run's report content: its tables from the summary."""
+"""The cue run's report content: its tables from the summary, the perceived cues and their false cues shaded."""
 
-from motionbase.cueing.report_content import _quality_table, delay_text
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from report_support import manoeuvre
+
+from motionbase.cueing import quality as cq
+from motionbase.cueing.perception import DEFAULT_MODEL, perceive, rest_output, vestibular_model
+from motionbase.cueing.pipeline import run_cue, write_cue_run
+from motionbase.cueing.report_content import FALSE_CUE_COLOUR, _quality_table, cue_content, delay_text
+from motionbase.cueing.washout import load_washout
+from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
+from motionbase.report.plotly_figures import series_figure
 
 
 def test_delays_at_the_search_limit_are_bounds():
@@ -17,3 +30,189 @@ def test_delays_at_the_search_limit_are_bounds():
     }
     (row,) = _quality_table(quality).rows
     assert row == ("fx", "m/s²", "0.5", "0.90", "≤ -2.00", "0.4", "0.80", "0.10")
+
+
+# ----------------------------------------------------------------------------- perceived cues and false cues
+
+AXES = ("fx", "fy", "fz", "p", "q", "r")
+COLUMNS = ("f_x", "f_y", "f_z", "p", "q", "r")
+PERCEIVED_TITLES = [
+    "perceived specific force f_x − rest",
+    "perceived angular rate p",
+    "perceived specific force f_y − rest",
+    "perceived angular rate q",
+    "perceived specific force f_z − rest",
+    "perceived angular rate r",
+]
+#: Title of the perceived panel of each axis, in AXES order.
+TITLE_OF = dict(zip(AXES, [PERCEIVED_TITLES[i] for i in (0, 2, 4, 1, 3, 5)], strict=True))
+
+
+@pytest.fixture(scope="module")
+def cue_run(electric, tmp_path_factory):
+    """The classical washout on a surge, sway and heave pulse with rate pulses: false cues on five axes."""
+    run = run_cue(manoeuvre(), electric, load_washout("paper-000"))
+    out = tmp_path_factory.mktemp("cue")
+    write_cue_run(run, out, figures=False)
+    return run, out, cue_content(out)
+
+
+def panels_by_title(content):
+    return {p.title: p for p in content.panels}
+
+
+def intervals(events: dict) -> list[tuple[float, float]]:
+    return [(e["start_s"], e["end_s"]) for e in events["events"]]
+
+
+def test_perceived_panels_are_both_cues_through_the_vestibular_model(cue_run):
+    """Six panels after the raw cues: the aircraft's motion and the pilot's cue, each through perception.perceive."""
+    run, _, content = cue_run
+    titles = [p.title for p in content.panels]
+    assert titles[6:12] == PERCEIVED_TITLES, "the perceived cues follow the raw ones, forces left and rates right"
+    model = vestibular_model(DEFAULT_MODEL)
+    rest = rest_output(model)
+    seen = {}
+    for side, motion in (("vehicle", run.vehicle), ("simulator", run.cue)):
+        p = perceive(model, motion)
+        seen[side] = np.column_stack([p.specific_force, p.angular_velocity]) - rest
+    by_title = panels_by_title(content)
+    for j, axis in enumerate(AXES):
+        panel = by_title[TITLE_OF[axis]]
+        assert panel.unit == ("m/s²" if j < 3 else "deg/s")
+        scale = 1.0 if j < 3 else np.degrees(1.0)
+        assert [s.name for s in panel.series] == ["vehicle", "simulator"]
+        for s in panel.series:
+            assert s.t is None, "on the run's time base, under the same cursor as the other plots"
+            np.testing.assert_allclose(s.y, scale * seen[s.name][:, j], rtol=1e-12, atol=1e-12)
+    # Not the raw cue: the otolith senses 0.4 of a sustained force and the canals adapt.
+    fx = by_title[TITLE_OF["fx"]].series[0].y
+    assert np.max(np.abs(fx - run.vehicle.specific_force[:, 0])) > 0.5
+    # Heave is shown as the deviation from the 1-g rest response, the series false cues are counted on.
+    fz = by_title[TITLE_OF["fz"]].series[1].y
+    assert abs(fz[0]) < 1e-6 and rest[2] == pytest.approx(-0.4 * STANDARD_GRAVITY, rel=1e-6)
+
+
+def test_false_cue_intervals_are_quality_false_cues(cue_run):
+    """Each perceived panel shades exactly the perceived false-cue events of quality.false_cues (and the summary)."""
+    run, out, content = cue_run
+    summary = json.loads((out / "summary.json").read_text())
+    expected = cq.false_cues(run.vehicle, run.cue)
+    by_title = panels_by_title(content)
+    shaded_axes = 0
+    for axis in AXES:
+        (shading,) = by_title[TITLE_OF[axis]].shaded
+        want = intervals(expected[axis]["perceived"])
+        assert list(shading.intervals) == want == intervals(summary["false_cues"][axis]["perceived"])
+        assert shading.color == FALSE_CUE_COLOUR
+        assert shading.name == ("false cue" if want else "no false cue")
+        shaded_axes += bool(want)
+    assert shaded_axes >= 4, "the washout's return and tilt give false cues on most axes of this manoeuvre"
+    np.testing.assert_allclose(by_title[TITLE_OF["fy"]].shaded[0].intervals, [(4.24, 6.06), (7.28, 9.84)], atol=1e-9)
+    # Only the perceived panels are shaded.
+    assert all(not p.shaded for p in content.panels if p.title not in PERCEIVED_TITLES)
+    # The note of the false-cue table says what the shading is.
+    (table,) = [t for t in content.tables if t.title == "False cues"]
+    assert "shaded red on the perceived-cue plots" in table.note and DEFAULT_MODEL in table.note
+
+
+def test_the_shading_is_drawn_as_rectangles_after_the_cursors(cue_run):
+    """In the plotly figure: one translucent-red rect per interval over the panel's height, the cursors first."""
+    _, _, content = cue_run
+    fig = series_figure(content.t, content.panels)
+    n = fig["meta"]["cursor_shapes"]
+    assert n == len(content.panels)
+    shapes = fig["layout"]["shapes"]
+    assert all(s["type"] == "line" for s in shapes[:n])
+    rects = shapes[n:]
+    n_shaded = sum(len(sh.intervals) for p in content.panels for sh in p.shaded)
+    assert len(rects) == fig["meta"]["shaded_shapes"] == n_shaded > 0
+    for i, panel in enumerate(content.panels):
+        suffix = "" if i == 0 else str(i + 1)
+        mine = [s for s in rects if s["xref"] == f"x{suffix}"]
+        want = [iv for sh in panel.shaded for iv in sh.intervals]
+        assert [(s["x0"], s["x1"]) for s in mine] == want
+        for k, s in enumerate(mine):
+            assert s["yref"] == f"y{suffix} domain" and (s["y0"], s["y1"]) == (0, 1)
+            assert s["fillcolor"] == FALSE_CUE_COLOUR and s["layer"] == "below"
+            assert s["showlegend"] == (k == 0) and s["name"] == "false cue"  # one legend entry per panel
+            assert s["legend"] == ("legend" if i == 0 else f"legend{i + 1}")
+    # A panel without false cues says so in its legend (a legend-only entry, no data).
+    fz = PERCEIVED_TITLES.index(TITLE_OF["fz"]) + 6
+    entry = [d for d in fig["data"] if d["yaxis"] == f"y{fz + 1}" and d["name"] == "no false cue"]
+    assert len(entry) == 1 and entry[0]["x"] == [None] and entry[0]["showlegend"]
+
+
+@pytest.fixture(scope="module")
+def at_rest(electric, tmp_path_factory):
+    """A run of an aircraft at rest: the platform stays at neutral and the simulator gives no cue."""
+    t = np.arange(0.0, 10.0 + 1e-9, 0.02)
+    f = np.tile([0.0, 0.0, -STANDARD_GRAVITY], (t.size, 1))
+    zeros = np.zeros((t.size, 3))
+    run = run_cue(VehicleMotion(t, f, zeros, zeros, zeros), electric, load_washout("paper-000"))
+    out = tmp_path_factory.mktemp("rest")
+    write_cue_run(run, out, figures=False)
+    return out
+
+
+def _with(run_dir, tmp_path, change):
+    """A copy of a run directory whose cue table ``change(frame)`` edits."""
+    frame = pd.read_parquet(run_dir / "cue.parquet")
+    change(frame)
+    out = tmp_path / "edited"
+    out.mkdir()
+    frame.to_parquet(out / "cue.parquet", index=False)
+    (out / "summary.json").write_text((run_dir / "summary.json").read_text())
+    return out, frame
+
+
+def test_a_known_false_cue_is_shaded_exactly_there(at_rest, tmp_path):
+    """A 1 m/s² sway cue from 2 s to 4 s that the resting aircraft never had: one false cue, on sway only, 2…4 s."""
+
+    def sway_pulse(frame):
+        frame["sim_f_y"] = np.where((frame["t"] >= 2.0) & (frame["t"] < 4.0), 1.0, 0.0)
+
+    run_dir, frame = _with(at_rest, tmp_path, sway_pulse)
+    by_title = panels_by_title(cue_content(run_dir))
+    for axis in AXES:
+        (shading,) = by_title[TITLE_OF[axis]].shaded
+        if axis != "fy":
+            assert shading.intervals == () and shading.name == "no false cue", axis
+    (fy,) = by_title[TITLE_OF["fy"]].shaded[0].intervals
+    # The otolith passes the onset at once (gain 2K over its lead-lag) and, 0.4 of it sustained, stays above
+    # the 0.17 m/s² threshold until the cue ends.
+    assert fy[0] == pytest.approx(2.0, abs=0.025) and fy[1] == pytest.approx(4.0, abs=0.05)
+    # Exactly quality.false_cue_events of the perceived sway, computed here from the table.
+    model = vestibular_model(DEFAULT_MODEL)
+    t = frame["t"].to_numpy()
+    zeros = np.zeros((t.size, 3))
+
+    def motion(prefix):
+        cue = frame[[f"{prefix}_{c}" for c in COLUMNS]].to_numpy()
+        return VehicleMotion(t, cue[:, :3], cue[:, 3:], zeros, zeros)
+
+    rest = rest_output(model)[1]
+    v, s = (perceive(model, motion(p)).specific_force[:, 1] - rest for p in ("vehicle", "sim"))
+    events = cq.false_cue_events(v, s, t, model.specific_force_threshold[1])
+    assert events["count"] == 1 and intervals(events) == [fy]
+
+
+def test_runs_without_the_cue_columns_or_a_uniform_time_still_build(at_rest, tmp_path):
+    """Old or hand-made tables: no perceived panels where a cue column is missing; a note where time is jittered."""
+
+    def drop_a_cue_column(frame):
+        del frame["sim_q"]
+
+    run_dir, _ = _with(at_rest, tmp_path, drop_a_cue_column)
+    titles = [p.title for p in cue_content(run_dir).panels]
+    assert not any(t.startswith("perceived") for t in titles) and "actuator lengths" in titles
+
+    def jitter(frame):
+        frame.loc[5, "t"] += 0.005
+
+    (tmp_path / "second").mkdir()
+    run_dir, _ = _with(at_rest, tmp_path / "second", jitter)
+    content = cue_content(run_dir)
+    assert not any(p.title.startswith("perceived") for p in content.panels)
+    (note,) = [t for t in content.tables if t.title == "Perceived cues"]
+    assert note.note.startswith("Not shown:") and "uniform sample interval" in note.note

@@ -252,7 +252,10 @@ def test_report_in_headless_chromium(report, tmp_path):
         assert page.evaluate(f"{api}.index()") == k
         assert not np.allclose(drawn_leg(), frame_leg(0)), "the leg must move"
         np.testing.assert_allclose(drawn_leg(), frame_leg(k))
-        cursor = page.evaluate("document.getElementById('mb-series').layout.shapes.map(s => s.x0)")
+        series = embedded(text, "mb-series-figure")["meta"]
+        shapes = page.evaluate("document.getElementById('mb-series').layout.shapes.map(s => s.x0)")
+        cursor = shapes[: series["cursor_shapes"]]  # the cursors come first, the false-cue shading after
+        assert len(shapes) == series["cursor_shapes"] + series["shaded_shapes"]
         assert cursor == pytest.approx([fig["meta"]["frame_times"][k]] * len(cursor))
         assert page.evaluate("document.getElementById('mb-time').textContent").startswith(
             f"t = {fig['meta']['frame_times'][k]:.2f} s"
@@ -306,3 +309,80 @@ def test_report_in_headless_chromium(report, tmp_path):
     wanted = np.array([[int(v) for v in re.findall(r"\d+", c)] for c in colours])
     near = np.min(np.abs(view[:, None, :] - wanted[None, :, :]).max(axis=2), axis=1) <= 6
     assert near.sum() > 300, f"only {near.sum()} pixels of leg colour in the 3D view"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(find_chromium() is None, reason="no chromium binary on PATH (apt-get install chromium)")
+def test_perceived_cues_and_false_cue_shading_in_headless_chromium(report, tmp_path):
+    """The perceived-cue plots draw, their false-cue intervals are translucent red rectangles that stay put
+    when the cursor moves, and the legend says what they are."""
+    path, text = report
+    series = embedded(text, "mb-series-figure")
+    n_cursors, n_shaded = series["meta"]["cursor_shapes"], series["meta"]["shaded_shapes"]
+    assert n_shaded > 0, "the test run must have false cues"
+    titles = [a["text"] for a in series["layout"]["annotations"]]
+    fx, fz = (
+        next(i for i, s in enumerate(titles) if s.startswith(f"<b>perceived specific force {axis}"))
+        for axis in ("f_x", "f_z")
+    )
+    with Browser.launch() as browser:
+        page = browser.open(path.resolve().as_uri())
+        page.wait_for("!!(window.motionbaseReport && window.motionbaseReport.ready)")
+        page.evaluate("window.motionbaseReport.ready.then(() => true)", timeout=20)
+        gd = "document.getElementById('mb-series')"
+        # The perceived f_x plot: its title and both lines are drawn in its subplot.
+        assert page.evaluate(
+            f"Array.from({gd}.querySelectorAll('.annotation-text')).some(e => e.textContent.startsWith("
+            "'perceived specific force f_x'))"
+        )
+        names = page.evaluate(f"{gd}._fullData.filter(d => d.yaxis === 'y{fx + 1}').map(d => d.name)")
+        assert names == ["vehicle", "simulator"]
+        drawn = page.evaluate(
+            f"Array.from({gd}.querySelectorAll('g.subplot.x{fx + 1}y{fx + 1} .scatterlayer .trace path.js-line'))"
+            ".map(p => (p.getAttribute('d') || '').length)"
+        )
+        assert len(drawn) == 2 and min(drawn) > 100, f"both lines drawn in the subplot, got paths {drawn}"
+
+        def rects():
+            return page.evaluate(
+                f"Array.from({gd}.querySelectorAll('.shapelayer path[data-index]'))"
+                f".filter(p => Number(p.getAttribute('data-index')) >= {n_cursors})"
+                ".map(p => { const r = p.getBoundingClientRect(), s = getComputedStyle(p);"
+                " return [Number(p.getAttribute('data-index')), r.left, r.width, r.height, s.fill, s.fillOpacity]; })"
+            )
+
+        before = sorted(rects())
+        assert len(before) == n_shaded, "one drawn rectangle per false-cue interval"
+        heights = page.evaluate(
+            f"(() => {{ const fl = {gd}._fullLayout; return fl.shapes.slice({n_cursors}).map(s =>"
+            " fl[s.yref.split(' ')[0].replace('y', 'yaxis')]._length); })()"
+        )
+        for (_, _, width, height, fill, opacity), subplot in zip(before, heights, strict=True):
+            assert width > 0 and height == pytest.approx(subplot, abs=1.0), "spans the subplot's height"
+            assert fill == "rgb(214, 39, 40)" and float(opacity) == pytest.approx(0.18)
+
+        def legend(i):
+            return page.evaluate(f"Array.from({gd}.querySelectorAll('g.legend{i + 1} text')).map(e => e.textContent)")
+
+        assert legend(fx) == ["vehicle", "simulator", "false cue"]
+        assert legend(fz) == ["vehicle", "simulator", "no false cue"]
+        # Moving the cursor moves the cursors only.
+        page.evaluate("window.motionbaseReport.seekTime(6.0)")
+        page.evaluate("window.motionbaseReport.idle()")
+        assert sorted(rects()) == before
+        assert page.console_errors() == []
+        shot = page.screenshot(full_page=True)
+        (artifacts_dir(tmp_path) / "report_perceived_cues.png").write_bytes(shot)
+        box = page.evaluate(
+            f"(() => {{ const p = Array.from({gd}.querySelectorAll('.shapelayer path[data-index]'))"
+            f".find(p => Number(p.getAttribute('data-index')) === {n_cursors}); const r = p.getBoundingClientRect();"
+            " return [r.left + scrollX, r.top + scrollY, r.width, r.height]; })()"
+        )
+    from PIL import Image
+
+    # The first rectangle is on screen: translucent red over white, (246, 221, 221), where no line crosses it.
+    image = np.asarray(Image.open(artifacts_dir(tmp_path) / "report_perceived_cues.png").convert("RGB"), dtype=int)
+    x0, y0, w, h = (int(round(v)) for v in box)
+    inside = image[y0 + 2 : y0 + h - 2, x0 + 1 : x0 + w - 1].reshape(-1, 3)
+    pink = np.abs(inside - np.array([246, 221, 221])).max(axis=1) <= 6
+    assert pink.mean() > 0.5, f"only {pink.mean():.0%} of the first false-cue rectangle is shaded"
