@@ -158,7 +158,7 @@ def test_cue_cueing_records_the_algorithm(tmp_path):
     "args,pattern",
     [
         (("--cueing", "classical", "--washout", "paper-000"), "--cueing: give --cueing or --washout, not both"),
-        (("--cueing", "mpc"), "--cueing: unknown algorithm 'mpc' (known: classical, optimal)"),
+        (("--cueing", "lq"), "--cueing: unknown algorithm 'lq' (known: classical, optimal, mpc)"),
         (("--cueing", "classical:no-such"), "--cueing: unknown classical preset 'no-such'"),
         (("--washout", "no-such"), "--washout: unknown classical preset 'no-such'"),
     ],

@@ -52,10 +52,11 @@ from pathlib import Path
 from typing import Any
 
 from motionbase import presets
-from motionbase.cueing import optimal, washout
+from motionbase.cueing import mpc, optimal, washout
 from motionbase.cueing.washout import PlatformSample, VehicleSample
 from motionbase.errors import ConfigError
 from motionbase.motion import PlatformMotion, VehicleMotion
+from motionbase.platform.rig import StewartRig
 
 __all__ = [
     "ALGORITHMS",
@@ -64,6 +65,7 @@ __all__ = [
     "algorithm_names",
     "algorithm_of",
     "describe",
+    "for_rig",
     "from_parameters",
     "initial_state",
     "load_cueing",
@@ -101,6 +103,9 @@ class CueingAlgorithm:
         Every parameter of the description, JSON-ready.
     from_parameters : callable(dict) -> model, optional
         The inverse of ``parameters`` where the algorithm provides one.
+    for_rig : callable(model, StewartRig) -> model, optional
+        The model bound to the rig it will move, for an algorithm that uses the rig's limits
+        (MPC constrains the actuators); :func:`for_rig` calls it.  ``None``: the model is rig-free.
     """
 
     name: str
@@ -114,6 +119,7 @@ class CueingAlgorithm:
     run: Callable[..., Any]
     parameters: Callable[[Any], dict[str, Any]]
     from_parameters: Callable[[dict[str, Any]], Any] | None = None
+    for_rig: Callable[[Any, StewartRig], Any] | None = None
 
 
 #: The registered algorithms by name (fill it through :func:`register_algorithm`).
@@ -201,6 +207,16 @@ def from_parameters(algorithm: str, data: dict[str, Any]) -> Any:
     return build(data)
 
 
+def for_rig(model: Any, rig: StewartRig) -> Any:
+    """``model`` bound to ``rig`` (a copy with that rig's limits) if its algorithm uses one, else ``model``.
+
+    Every caller that runs a model on a rig (the pipeline, the live loop) calls this first, so an MPC
+    preset made for one rig constrains the actuators of the rig it actually moves.
+    """
+    bind = algorithm_of(model).for_rig
+    return model if bind is None else bind(model, rig)
+
+
 def describe(model: Any) -> dict[str, Any]:
     """What a run records about its cueing: ``{"algorithm", "name", "parameters"}``."""
     return {"algorithm": algorithm_of(model).name, "name": model.name, "parameters": parameters(model)}
@@ -229,10 +245,10 @@ def load_cueing(spec: str | Path) -> Any:
     --------
     >>> load_cueing("classical").name
     'paper-000'
-    >>> load_cueing("mpc")
+    >>> load_cueing("washout")
     Traceback (most recent call last):
     ...
-    motionbase.errors.ConfigError: cueing: unknown algorithm 'mpc' (known: classical, optimal)
+    motionbase.errors.ConfigError: cueing: unknown algorithm 'washout' (known: classical, optimal, mpc)
     """
     text = str(spec).strip()
     name, sep, preset = text.partition(":")
@@ -295,5 +311,21 @@ register_algorithm(
         step=optimal.step,
         run=optimal.run,
         parameters=optimal.parameters,
+    )
+)
+
+register_algorithm(
+    CueingAlgorithm(
+        name="mpc",
+        model_type=mpc.MPCCueing,
+        load=mpc.load_mpc,
+        from_dict=mpc.mpc_from_dict,
+        preset_names=mpc.preset_names,
+        default_preset="electric-6dof",
+        initial_state=mpc.initial_state,
+        step=mpc.step,
+        run=mpc.run,
+        parameters=mpc.parameters,
+        for_rig=mpc.for_rig,
     )
 )

@@ -87,7 +87,7 @@ OSQP's "solved inaccurate" and falls back.  Scaling the states is the next step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, NamedTuple
 
@@ -106,7 +106,7 @@ from motionbase.platform.kinematics import inverse_kinematics, jacobian
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
 from motionbase.presets.schema import Spec, validate
-from motionbase.rotations import angular_velocity_matrix, angular_velocity_matrix_derivative
+from motionbase.rotations import euler_to_matrix, matrix_to_euler, skew
 
 __all__ = [
     "MODES",
@@ -114,6 +114,7 @@ __all__ = [
     "MPCState",
     "MPCWeights",
     "block_lengths",
+    "for_rig",
     "initial_state",
     "load_mpc",
     "mpc_from_dict",
@@ -205,8 +206,8 @@ class MPCCueing:
     horizon: float = 3.0
     blocks: int = 25
     update_rate: float = 50.0
-    specific_force_gain: tuple[float, float, float] = (0.5, 0.5, 0.5)
-    angular_velocity_gain: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    specific_force_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    angular_velocity_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
     weights: MPCWeights = field(default_factory=MPCWeights)
     tilt_rate_limit: float = math.radians(3.0)
     tilt_rate_penalty: float = 100.0
@@ -266,14 +267,19 @@ class MPCCueing:
 class MPCState(NamedTuple):
     """Explicit state.
 
-    ``z``: prediction state ``[x_otolith, x_canal, p, ṗ]``; ``accel``: the held command ``a`` (6);
-    ``reference``: the aircraft cue of the previous sample (6); ``ws_x``, ``ws_y``: OSQP warm start;
-    ``counters``: ``[samples, updates, failures]``.
+    ``z``: prediction state ``[x_otolith, x_canal, p, ṗ]`` (``ṗ`` and the command in platform
+    axes; set from the true motion at each update); ``accel``: the held command ``a`` (6: linear and
+    angular acceleration, platform axes); ``reference``: the aircraft cue of the previous sample (6);
+    ``attitude``: the platform's rotation matrix {P}→{B} (3, 3) and ``translation``: its position
+    and velocity in {B} (6), the true motion, integrated from the command; ``ws_x``, ``ws_y``: OSQP
+    warm start; ``counters``: ``[samples, updates, failures, inaccurate]``.
     """
 
     z: np.ndarray
     accel: np.ndarray
     reference: np.ndarray
+    attitude: np.ndarray
+    translation: np.ndarray
     ws_x: np.ndarray
     ws_y: np.ndarray
     counters: np.ndarray
@@ -291,6 +297,11 @@ class MPCState(NamedTuple):
     def failures(self) -> int:
         """Updates whose QP failed and were replaced by the fallback command."""
         return int(self.counters[2])
+
+    @property
+    def inaccurate(self) -> int:
+        """Updates whose QP stopped at OSQP's "solved inaccurate" (10 × the tolerance), used as solved."""
+        return int(self.counters[3])
 
 
 # ----------------------------------------------------------------------------- prediction model
@@ -321,15 +332,34 @@ def block_lengths(first: float, horizon: float, blocks: int) -> np.ndarray:
     return h
 
 
-def _ss(tf: ContinuousFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    A, B, C, D = signal.tf2ss(np.array(tf.num), np.array(tf.den))
-    return A, B[:, 0], C[0], float(D[0, 0])
+def _ss(tf: ContinuousFilter, fastest: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """A well-scaled, reduced realisation of a vestibular organ: one unit-DC-gain lag per slow pole.
+
+    ``H(s) = D + Σ r_i / (s − p_i)`` (partial fractions, real distinct stable poles) is realised as
+    ``ẋ_i = p_i x_i − p_i u``, ``y = Σ (r_i / −p_i) x_i + D u``: every state is a low-pass copy of the
+    input, on the input's scale (the controllable canonical form of ``tf2ss`` has output
+    coefficients up to 2·10³ for the canals and makes the QP too ill-conditioned for ADMM).
+    A pole faster than ``fastest`` rad/s is residualised (its lag taken as settled, its DC gain
+    ``r_i / −p_i`` added to ``D``): the command is held for an update interval, so the controller
+    cannot act at those frequencies, and each such pole would add a state per block (Telban &
+    Cardullo's 5 ms canal and 16 ms otolith lags, at 50 Hz updates).
+    """
+    r, p, k = signal.residue(np.array(tf.num), np.array(tf.den))
+    if np.any(np.abs(p.imag) > 1e-9) or np.any(p.real >= 0.0) or len(set(np.round(p.real, 9))) != len(p):
+        A, B, C, D = signal.tf2ss(np.array(tf.num), np.array(tf.den))  # general fallback
+        return A, B[:, 0], C[0], float(D[0, 0])
+    p, r = p.real, r.real
+    D = float(k[0]) if len(k) else 0.0
+    fast = -p > fastest
+    D += float(np.sum(r[fast] / -p[fast]))
+    p, r = p[~fast], r[~fast]
+    return np.diag(p), -p, r / -p, D
 
 
-def _continuous(model: MPCCueing) -> tuple[np.ndarray, ...]:
+def _continuous(model: MPCCueing, fastest: float = math.inf) -> tuple[np.ndarray, ...]:
     """``A, B, E, H, G, F`` of ``ż = A z + B a + E r``, ``e = H z + G a + F r`` (module docstring)."""
     vest = vestibular_model(model.vestibular)
-    organs = [_ss(tf) for tf in vest.otolith + vest.canal]
+    organs = [_ss(tf, fastest) for tf in vest.otolith + vest.canal]
     sizes = [o[0].shape[0] for o in organs]
     no = sum(sizes)
     n = no + 12
@@ -339,9 +369,11 @@ def _continuous(model: MPCCueing) -> tuple[np.ndarray, ...]:
     A[ip : ip + 6, iv : iv + 6] = np.eye(6)
     B[iv : iv + 6] = np.eye(6)
     g = model.gravity
-    # Simulator cue as a function of (z, a): f_s = a[:3] + tilt(p), ω_s = ṗ[3:].
+    # Simulator cue at the pilot's head r (platform axes) as a function of (z, a):
+    # f_s = a[:3] + ε × r + tilt(p) (the ω × (ω × r) term is second order), ω_s = ṗ[3:].
     Sz, Sa = np.zeros((6, n)), np.zeros((6, 6))
     Sa[:3, :3] = np.eye(3)
+    Sa[:3, 3:] = -skew(np.asarray(model.stewart_rig.reference_point, dtype=float))
     Sz[0, ip + 4] = g  # f_x = a_x + g θ
     Sz[1, ip + 3] = -g  # f_y = a_y − g φ
     Sz[3:, iv + 3 : iv + 6] = np.eye(3)
@@ -368,41 +400,76 @@ def _discretise(A: np.ndarray, B: np.ndarray, E: np.ndarray, h: float) -> tuple[
     return phi[:n, :n], phi[:n, n : n + B.shape[1]], phi[:n, n + B.shape[1] :]
 
 
+def _integrated_cost(A: np.ndarray, Bu: np.ndarray, Qc: np.ndarray, h: float) -> np.ndarray:
+    """``∫₀ʰ [x(τ); u]ᵀ Qc [x(τ); u] dτ`` as a quadratic form in ``[x(0); u]`` (Van Loan 1978).
+
+    ``ẋ = A x + Bu u`` with ``u`` held over the block.  The exact integral instead of ``h ×`` the
+    block-end value: with the canals' 5 ms pole, an end-point cost lets the optimiser hide a
+    perceived error between the block ends (it did: 25 % yaw-rate error with a zero cost).
+    """
+    n, m = A.shape[0], Bu.shape[1]
+    Abar = np.zeros((n + m, n + m))
+    Abar[:n, :n], Abar[:n, n:] = A, Bu
+    k = n + m
+    # Van Loan's exponential holds e^{±A h}: with the 200 rad/s canal pole and 0.3 s blocks that is
+    # 1e26 apart.  So integrate over h / 2^d (|A| h / 2^d ≤ 0.5) and double d times:
+    # W(2τ) = W(τ) + Φ(τ)ᵀ W(τ) Φ(τ), exact for a time-invariant system.
+    halvings = max(0, math.ceil(math.log2(max(np.abs(np.linalg.eigvals(A)).max() * h / 0.5, 1.0))))
+    tau = h / 2.0**halvings
+    van_loan = np.zeros((2 * k, 2 * k))
+    van_loan[:k, :k], van_loan[:k, k:], van_loan[k:, k:] = -Abar.T, Qc, Abar
+    phi = linalg.expm(van_loan * tau)
+    step, W = phi[k:, k:], phi[k:, k:].T @ phi[:k, k:]
+    for _ in range(halvings):
+        W = W + step.T @ W @ step
+        step = step @ step
+    return 0.5 * (W + W.T)
+
+
 class _Problem:
     """The QP of one sample interval: block models, cost, constraint pattern and the OSQP solver."""
 
     def __init__(self, model: MPCCueing, dt: float) -> None:
         self.dt = dt
+        self.head = np.asarray(model.stewart_rig.reference_point, dtype=float)
         self.every = max(1, round(1.0 / (model.update_rate * dt)))
         self.h = block_lengths(self.every * dt, model.horizon, int(model.blocks))
         self.mid = np.cumsum(self.h) - 0.5 * self.h
-        A, B, E, H, G, F = _continuous(model)
+        A, B, E, H, G, F = _continuous(model, fastest=0.5 / (self.every * dt))
         self.nz = nz = A.shape[0]
         self.ip, self.iv = nz - 12, nz - 6
         self.sample = _discretise(A, B, E, dt)
         N = self.N = len(self.h)
         blocks = [_discretise(A, B, E, float(h)) for h in self.h]
-        self.Ed = [b[2] for b in blocks]
+        self.Ed = np.array([b[2] for b in blocks])
         nx = N * nz
         self.nu0 = nu0 = nx  # first control column
         self.ns0 = ns0 = nx + 6 * N  # first slack column
         nvar = ns0 + 2 * N
         self.nvar = nvar
         w = model.weights
+        # Integrand [z; a; r]ᵀ Qc [z; a; r]: perceived error e = H z + G a + F r, washout on p and ṗ, control.
         Q = np.diag(w.force_error + w.rate_error)
-        Wz = np.zeros(nz)
-        Wz[self.ip : self.ip + 6], Wz[self.iv : self.iv + 6] = w.position, w.velocity
-        Wa = np.diag(w.acceleration)
-        Pzz, Pzu, Puu = H.T @ Q @ H + np.diag(Wz), H.T @ Q @ G, G.T @ Q @ G + Wa
-        self.qz, self.qu = H.T @ Q @ F, G.T @ Q @ F  # times r: a block's linear term
+        HGF = np.hstack([H, G, F])
+        Qc = HGF.T @ Q @ HGF
+        Qc[self.ip : self.ip + 6, self.ip : self.ip + 6] += np.diag(w.position)
+        Qc[self.iv : self.iv + 6, self.iv : self.iv + 6] += np.diag(w.velocity)
+        Qc[nz : nz + 6, nz : nz + 6] += np.diag(w.acceleration)
+        cost = [_integrated_cost(A, np.hstack([B, E]), Qc, float(h)) for h in self.h]
+        z_, a_, r_ = slice(0, nz), slice(nz, nz + 6), slice(nz + 6, nz + 12)
+        # Block k's cost is a form in its start state (z_{k-1}, or the known z0 for k = 0), a_k and r_k.
+        self.cost_z0a = cost[0][z_, a_]  # times z0: block 0's linear term in a_0
+        self.cost_zr = np.array([c[z_, r_] for c in cost])  # times r_k: the linear term in z_{k-1}
+        self.cost_ar = np.array([c[a_, r_] for c in cost])  # times r_k: the linear term in a_k
         P = sparse.lil_matrix((nvar, nvar))
         for k in range(N):
-            zs, us = slice(k * nz, (k + 1) * nz), slice(nu0 + 6 * k, nu0 + 6 * k + 6)
-            hk = 2.0 * self.h[k]
-            P[zs, zs] = hk * Pzz
-            P[zs, us] = hk * Pzu
-            P[us, zs] = hk * Pzu.T
-            P[us, us] = hk * Puu
+            us = slice(nu0 + 6 * k, nu0 + 6 * k + 6)
+            P[us, us] = 2.0 * cost[k][a_, a_]
+            if k > 0:
+                zs = slice((k - 1) * nz, k * nz)
+                P[zs, zs] = 2.0 * cost[k][z_, z_]
+                P[zs, us] = 2.0 * cost[k][z_, a_]
+                P[us, zs] = 2.0 * cost[k][a_, z_]
         P = sparse.triu(sparse.csc_matrix(P), format="csc")
         P.eliminate_zeros()
         # Constraint rows: dynamics (N nz), lengths, velocities, accelerations (6N each), tilt rate (4N), s ≥ 0 (2N).
@@ -454,12 +521,13 @@ class _Problem:
         self.Aind, self.Aptr = Aid.indices, Aid.indptr
         self.settings: dict[str, Any] = dict(
             verbose=False,
-            adaptive_rho=False,
+            adaptive_rho=True,
+            adaptive_rho_interval=25,  # a fixed interval (OSQP's default adapts on the setup time: machine-dependent)
             rho=model.rho,
             eps_abs=model.eps,
             eps_rel=model.eps,
             max_iter=int(model.max_iter),
-            polishing=False,
+            polishing=True,  # one reduced KKT solve: the exact optimum for the active set ADMM found
             **({"time_limit": model.time_limit} if model.time_limit > 0.0 else {}),
         )
         self.fresh = bool(model.reproducible)
@@ -495,11 +563,16 @@ def _cue(model: MPCCueing, v: np.ndarray) -> np.ndarray:
     return K * (v - np.array([0.0, 0.0, -model.gravity, 0.0, 0.0, 0.0]))
 
 
-def _actuator_map(rig: StewartRig, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Actuator lengths ``L_0`` and ``M = J diag(I, E)`` at ``pose``: ``L̇ ≈ M ṗ``."""
+def _actuator_map(rig: StewartRig, pose: np.ndarray, attitude: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Actuator lengths ``L_0`` and ``M = J diag(R, R)`` at ``pose``: ``L̇ ≈ M [v_P; ω_P]``.
+
+    :func:`~motionbase.platform.kinematics.jacobian` takes velocities resolved in {B}; the
+    prediction's are in platform axes, ``v_B = R v_P``, ``ω_B = R ω_P``.
+    """
     ik = inverse_kinematics(rig, pose)
     M = jacobian(ik)[0].copy()
-    M[:, 3:] = M[:, 3:] @ angular_velocity_matrix(pose[3:])
+    M[:, :3] = M[:, :3] @ attitude
+    M[:, 3:] = M[:, 3:] @ attitude
     return ik.lengths[0], M
 
 
@@ -519,7 +592,7 @@ def _update(model: MPCCueing, pr: _Problem, s: MPCState, refs: np.ndarray) -> No
     lim = rig.limits
     z0 = s.z
     p0 = z0[pr.ip : pr.ip + 6]
-    L0, M = _actuator_map(rig, p0)
+    L0, M = _actuator_map(rig, _pose(pr, s), s.attitude)
     N, nz = pr.N, pr.nz
     vals = pr.vals.copy()
     vals[pr.mslots] = M  # broadcast: every block, lengths/velocities/accelerations
@@ -529,7 +602,7 @@ def _update(model: MPCCueing, pr: _Problem, s: MPCState, refs: np.ndarray) -> No
     vmax = (1.0 - model.velocity_margin) * lim.max_velocity
     amax = (1.0 - model.acceleration_margin) * lim.max_acceleration
     lo, hi = np.full(pr.m, -np.inf), np.full(pr.m, np.inf)
-    dyn = np.concatenate([Ed @ refs[k] for k, Ed in enumerate(pr.Ed)])
+    dyn = np.einsum("kij,kj->ki", pr.Ed, refs).ravel()
     dyn[:nz] += pr.A0 @ z0
     lo[: pr.rl] = hi[: pr.rl] = dyn
     lo[pr.rl : pr.rv], hi[pr.rl : pr.rv] = np.tile(lmin, N), np.tile(lmax, N)
@@ -541,38 +614,83 @@ def _update(model: MPCCueing, pr: _Problem, s: MPCState, refs: np.ndarray) -> No
         lo[pr.rt + 2 * a + 1 : pr.rs : 4] = refs[:, 3 + a] - lam
     lo[pr.rs :] = 0.0
     q = pr.q.copy()
-    q[: pr.nu0] = (2.0 * pr.h[:, None] * (refs @ pr.qz.T)).ravel()
-    q[pr.nu0 : pr.ns0] = (2.0 * pr.h[:, None] * (refs @ pr.qu.T)).ravel()
+    q[: (N - 1) * nz] = 2.0 * np.einsum("kij,kj->ki", pr.cost_zr[1:], refs[1:]).ravel()
+    q[pr.nu0 : pr.ns0] = 2.0 * np.einsum("kij,kj->ki", pr.cost_ar, refs).ravel()
+    q[pr.nu0 : pr.nu0 + 6] += 2.0 * (pr.cost_z0a.T @ z0)
     res = pr.solve(q, lo, hi, vals, s.ws_x, s.ws_y)
     s.counters[1] += 1
     x = res.x
-    ok = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED and x is not None and np.all(np.isfinite(x))
+    status = res.info.status_val
+    usable = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+    ok = status in usable and x is not None and np.all(np.isfinite(x))
     if ok:
         s.accel[:] = x[pr.nu0 : pr.nu0 + 6]
         s.ws_x[:], s.ws_y[:] = x, res.y
+        s.counters[3] += status == osqp.SolverStatus.OSQP_SOLVED_INACCURATE
     else:
         s.counters[2] += 1
         s.accel[:] = _fallback(model, z0, M, pr)
 
 
+def _rotation_step(omega: np.ndarray, dt: float) -> np.ndarray:
+    """``exp([ω dt]×)`` (Rodrigues): the rotation over one sample at the constant rate ``ω``."""
+    v = omega * dt
+    angle = float(np.linalg.norm(v))
+    K = skew(v)
+    if angle < 1e-12:
+        return np.eye(3) + K
+    return np.eye(3) + (math.sin(angle) / angle) * K + ((1.0 - math.cos(angle)) / angle**2) * (K @ K)
+
+
+def _pose(pr: _Problem, s: MPCState) -> np.ndarray:
+    """The platform pose ``[x, y, z, roll, pitch, yaw]`` of the true motion."""
+    return np.concatenate([s.translation[:3], matrix_to_euler(s.attitude)])
+
+
 def _advance(model: MPCCueing, pr: _Problem, s: MPCState, r: np.ndarray, refs: np.ndarray | None) -> np.ndarray:
-    """One sample, in place: move the state to this sample, update if due; returns ``[p, ṗ, a]`` (18,)."""
+    """One sample, in place: move the state to this sample, update if due; returns the outputs (18,).
+
+    The prediction model is linear; the motion it commands is not approximated.  The command is
+    in platform axes (what the pilot feels); the true attitude is integrated from the angular
+    velocity (linear over a sample: its mean rotates the frame, to second order in ``dt``) and the
+    true translation from ``R a``.  At each update the prediction's ``p``, ``ṗ`` are set from the
+    true motion (small-angle attitude = the Euler angles, velocity in platform axes).
+    Outputs ``[pose (6), v (3), ω (3), a (3), ε (3)]``, velocities and accelerations in {B}.
+    """
     Ad, Bd, Ed = pr.sample
+    w = slice(pr.iv + 3, pr.iv + 6)
+    dt = pr.dt
     if s.counters[0] > 0:
+        omega_before = s.z[w].copy()
         s.z[:] = Ad @ s.z + Bd @ s.accel + Ed @ s.reference
+        turn = _rotation_step(0.5 * (omega_before + s.z[w]), dt)
+        a_base = s.attitude @ (_rotation_step(0.25 * (omega_before + s.z[w]), dt) @ s.accel[:3])  # R at mid-sample
+        s.translation[:3] += s.translation[3:] * dt + 0.5 * dt * dt * a_base
+        s.translation[3:] += a_base * dt
+        s.attitude[:] = s.attitude @ turn
+    # The centripetal term ω × (ω × r) of the cue at the head, second order in ω, is not in the linear
+    # model: take the present one off the reference (the platform need not make what rotation gives).
+    r = r.copy()
+    centripetal = skew(s.z[w]) @ (skew(s.z[w]) @ pr.head)
+    r[:3] -= centripetal
     if s.counters[0] % pr.every == 0:
-        _update(model, pr, s, np.tile(r, (pr.N, 1)) if refs is None else refs)
+        s.z[pr.ip : pr.ip + 3] = s.translation[:3]
+        s.z[pr.ip + 3 : pr.ip + 6] = matrix_to_euler(s.attitude)
+        s.z[pr.iv : pr.iv + 3] = s.attitude.T @ s.translation[3:]
+        if refs is None:
+            refs = np.tile(r, (pr.N, 1))
+        else:
+            refs = refs.copy()
+            refs[:, :3] -= centripetal
+        _update(model, pr, s, refs)
     s.reference[:] = r
     s.counters[0] += 1
-    return np.concatenate([s.z[pr.ip :], s.accel])
+    R = s.attitude
+    return np.concatenate([_pose(pr, s), s.translation[3:], R @ s.z[w], R @ s.accel[:3], R @ s.accel[3:]])
 
 
 def _sample(out: np.ndarray) -> PlatformSample:
-    p, pd, a = out[:6], out[6:12], out[12:]
-    E = angular_velocity_matrix(p[3:])
-    omega = E @ pd[3:]
-    eps = angular_velocity_matrix_derivative(p[3:], pd[3:]) @ pd[3:] + E @ a[3:]
-    return PlatformSample(p.copy(), pd[:3].copy(), omega, a[:3].copy(), eps)
+    return PlatformSample(out[:6].copy(), out[6:9].copy(), out[9:12].copy(), out[12:15].copy(), out[15:].copy())
 
 
 # ----------------------------------------------------------------------------- public API
@@ -610,7 +728,17 @@ def initial_state(model: MPCCueing, dt: float, trim: VehicleSample | None = None
         if model.gravity > 0.0:
             z[pr.ip + 4] = reference[0] / model.gravity
             z[pr.ip + 3] = -reference[1] / model.gravity
-    return MPCState(z, np.zeros(6), reference, np.zeros(pr.nvar), np.zeros(pr.m), np.zeros(3, dtype=np.int64))
+    attitude = euler_to_matrix(z[pr.ip + 3 : pr.ip + 6])
+    return MPCState(
+        z,
+        np.zeros(6),
+        reference,
+        attitude,
+        np.zeros(6),
+        np.zeros(pr.nvar),
+        np.zeros(pr.m),
+        np.zeros(4, dtype=np.int64),
+    )
 
 
 def step(
@@ -701,6 +829,19 @@ def run(
         t=t, pose=pose, velocity=vel, angular_velocity=omega, acceleration=acc, angular_acceleration=eps
     )
     return (platform, s) if return_state else platform
+
+
+def for_rig(model: MPCCueing, rig: StewartRig) -> MPCCueing:
+    """``model`` constraining ``rig``'s actuators (a copy, unless it already does).
+
+    An MPC description names a rig (:attr:`MPCCueing.rig`); the pipeline and the live loop bind it to
+    the rig they actually move, so its limits are the ones the QP respects.
+    """
+    if model._rig and model._rig[0] is rig:
+        return model
+    bound = replace(model, rig=rig.name)
+    bound._rig.append(rig)
+    return bound
 
 
 def parameters(model: MPCCueing) -> dict[str, Any]:

@@ -64,6 +64,7 @@ def run_cue(vehicle: VehicleMotion, rig: StewartRig, cueing: Any, *, trim: bool 
         run starting in steady flight does not begin with a spurious transient.
     """
     vehicle = resample_uniform(vehicle)  # logs may be jittered; the filters need one sample interval
+    cueing = algorithm.for_rig(cueing, rig)  # an algorithm that uses the rig's limits gets this rig's
     platform = algorithm.run(cueing, vehicle, trim=trim)
     actuators = actuator_motion(rig, platform)
     if not np.all(np.isfinite(actuators.lengths)):

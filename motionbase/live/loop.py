@@ -187,6 +187,7 @@ def drive(
     dt = 1.0 / rate_hz
     model = safety_model or sf.SafetyModel.from_rig(rig)
     timeout = model.telemetry_timeout
+    cueing = cueing_algorithm.for_rig(cueing, rig)  # an algorithm that uses the rig's limits gets this rig's
     cue = cueing_algorithm.algorithm_of(cueing)  # resolved once, not per tick
     wstate = cue.initial_state(cueing, dt)
     sstate = sf.initial_state(model)

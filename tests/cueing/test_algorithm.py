@@ -62,7 +62,7 @@ def test_register_refuses_a_taken_or_malformed_name():
     with pytest.raises(ValueError, match="lowercase"):
         ca.register_algorithm(dataclasses.replace(classical, name="Classical:x"))
     assert ca.register_algorithm(classical, replace=True) is classical
-    assert ca.algorithm_names() == ["classical", "optimal"]
+    assert ca.algorithm_names() == ["classical", "optimal", "mpc"]
 
 
 def test_a_registered_algorithm_is_loadable_by_name(monkeypatch):
@@ -87,8 +87,8 @@ def test_a_registered_algorithm_is_loadable_by_name(monkeypatch):
     ca.register_algorithm(other)
     assert ca.load_cueing("other") == Other("a") and ca.load_cueing("other:b") == Other("b")
     assert ca.describe(Other("b")) == {"algorithm": "other", "name": "b", "parameters": {"name": "b"}}
-    with pytest.raises(ConfigError, match=r"cueing: unknown algorithm 'mpc' \(known: classical, optimal, other\)"):
-        ca.load_cueing("mpc")
+    with pytest.raises(ConfigError, match=r"cueing: unknown algorithm 'lq' \(known: classical, optimal, mpc, other\)"):
+        ca.load_cueing("lq")
     with pytest.raises(ConfigError, match="cannot be rebuilt"):
         ca.from_parameters("other", {"name": "b"})
 
@@ -125,9 +125,9 @@ def test_file_with_algorithm(tmp_path):
 
 
 def test_file_naming_an_unknown_algorithm(tmp_path):
-    path = preset_file(tmp_path, algorithm="mpc")
+    path = preset_file(tmp_path, algorithm="lq")
     with pytest.raises(
-        ConfigError, match=r"-copy.toml: algorithm: unknown algorithm 'mpc' \(known: classical, optimal\)$"
+        ConfigError, match=r"-copy.toml: algorithm: unknown algorithm 'lq' \(known: classical, optimal, mpc\)$"
     ):
         ca.load_cueing(str(path))
     with pytest.raises(ConfigError, match="algorithm"):
@@ -147,9 +147,10 @@ def test_invalid_file_names_the_field(tmp_path):
 @pytest.mark.parametrize(
     "spec,message",
     [
-        ("mpc", "cueing: unknown algorithm 'mpc' (known: classical, optimal)"),
+        ("lq", "cueing: unknown algorithm 'lq' (known: classical, optimal, mpc)"),
+        ("mpc:no-such", "cueing: unknown mpc preset 'no-such' (presets: electric-6dof, hydraulic-6dof)"),
         ("optimal:paper-000", "cueing: unknown optimal preset 'paper-000' (presets: lq-hexapod)"),
-        ("paper-000", "cueing: unknown algorithm 'paper-000' (known: classical, optimal)"),
+        ("paper-000", "cueing: unknown algorithm 'paper-000' (known: classical, optimal, mpc)"),
         ("classical:no-such", "cueing: unknown classical preset 'no-such' (presets: hexapod-typical, paper-000)"),
         ("classical:", "cueing: 'classical:' names no preset (presets: hexapod-typical, paper-000)"),
         ("no-such-file.toml", "cueing: no such file 'no-such-file.toml'"),
@@ -214,7 +215,9 @@ def test_parameters_are_json_and_round_trip(preset):
 
 
 def test_from_parameters_errors():
-    with pytest.raises(ConfigError, match=r"^algorithm: unknown algorithm 'mpc' \(known: classical, optimal\)$"):
+    with pytest.raises(ConfigError, match=r"^algorithm: unknown algorithm 'lq' \(known: classical, optimal, mpc\)$"):
+        ca.from_parameters("lq", {})
+    with pytest.raises(ConfigError, match="cannot be rebuilt"):
         ca.from_parameters("mpc", {})
     params = ca.parameters(ca.load_cueing("classical"))
     del params["tilt"]["roll"]

@@ -11,11 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionbase.cueing import mpc
+from motionbase.cueing import mpc, perception
+from motionbase.cueing.washout import simulator_cue
 from motionbase.errors import ConfigError
 from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
 from motionbase.platform.kinematics import actuator_motion
 from motionbase.platform.workspace import check_limits
+from motionbase.vehicle.reference_point import at_reference_point
 
 # Each test solves hundreds of QPs: `pytest -m 'not slow'` skips them.
 pytestmark = pytest.mark.slow
@@ -40,6 +42,79 @@ def model() -> mpc.MPCCueing:
 def _limits_ok(rig, platform: PlatformMotion) -> list:
     act = actuator_motion(rig, platform)
     return check_limits(rig, act.lengths, act.velocities, act.accelerations, platform.t)
+
+
+def _unlimited_rig(tmp_path: Path) -> Path:
+    """electric-6dof with limits no motion of the test reaches (stroke, velocity, acceleration)."""
+    text = (resources.files("motionbase.presets") / "rigs" / "electric-6dof.toml").read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        limits = {"min_length": 0.01, "max_length": 100.0, "max_velocity": 1e3, "max_acceleration": 1e4}
+        lines.append(f"{key} = {limits[key]}" if key in limits else line)
+    assert data["actuators"]["max_length"] == 1.933  # the preset this edits
+    path = tmp_path / "unlimited.toml"
+    path.write_text("\n".join(lines).replace('name = "electric-6dof"', 'name = "unlimited"'), encoding="utf-8")
+    return path
+
+
+def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mpc.MPCCueing, tmp_path: Path) -> None:
+    """Nothing to trade off: the pilot's cue at the head equals the aircraft's, raw and perceived.
+
+    Washout weights zero, a tiny control weight, the QP every sample.  Checked through the pipeline's
+    own cue at the pilot's head (``simulator_cue`` + ``at_reference_point``: the full nonlinear
+    kinematics, lever arm included) and through the vestibular model of ``perception`` (an
+    independent realisation of the organs).  What remains: the angular rate ramps within a sample
+    while the recorded rate is a sample, half a sample of rate change (≈ 2–4 %).
+    """
+    free = replace(
+        model,
+        rig=str(_unlimited_rig(tmp_path)),
+        gravity=0.0,
+        weights=mpc.MPCWeights(position=(0.0,) * 6, velocity=(0.0,) * 6, acceleration=(1e-6,) * 6),
+        length_margin=0.0,
+        velocity_margin=0.0,
+        acceleration_margin=0.0,
+        tilt_rate_limit=10.0,
+        update_rate=1.0 / DT,
+    )
+    t = np.arange(0.0, 6.0, DT)
+
+    def wave(amplitude: float, w: float) -> np.ndarray:  # starts at 0, zero-mean velocity: bounded motion
+        return amplitude * (np.cos(w * t) - np.cos(2.0 * w * t))
+
+    def rate(amplitude: float, w: float) -> np.ndarray:
+        return amplitude * (np.sin(w * t) - 0.5 * np.sin(2.0 * w * t))
+
+    f = np.column_stack([wave(1.0, 1.3), wave(0.7, 0.9), wave(0.8, 2.1)])
+    w = np.column_stack([rate(0.2, 1.1), rate(0.15, 0.7), rate(0.1, 1.7)])
+    platform, state = mpc.run(free, _motion(t, f, w), return_state=True)
+    assert state.failures == 0
+    want = mpc._cue(free, np.hstack([f, w]))  # the aircraft cue the MPC is asked for (input gains applied)
+    at_head = at_reference_point(simulator_cue(platform, gravity=0.0), free.stewart_rig.reference_point)
+    got = np.hstack([at_head.specific_force, at_head.angular_velocity])
+    late = t >= 1.0
+
+    def relative_rms(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.mean((a[late] - b[late]) ** 2, axis=0) / np.mean(b[late] ** 2, axis=0))
+
+    assert np.all(relative_rms(got, want)[:3] < 0.01), relative_rms(got, want)
+    assert np.all(relative_rms(got, want)[3:] < 0.05), relative_rms(got, want)
+    vestibular = perception.vestibular_model(free.vestibular)
+    still = np.zeros_like(f)
+
+    def sensed(x: np.ndarray) -> np.ndarray:
+        p = perception.perceive(
+            vestibular,
+            VehicleMotion(t, x[:, :3], x[:, 3:], still, still),
+            perception.initial_state(vestibular, DT, np.zeros(6)),
+        )
+        return np.hstack([p.specific_force, p.angular_velocity])
+
+    assert np.all(relative_rms(sensed(got), sensed(want)) < 0.05), relative_rms(sensed(got), sensed(want))
+    # The test can fail: the same run with the cost at the block ends only, or with the command in
+    # the base frame, misses by 10-60 % on some axis (measured while building the model).
 
 
 def test_sustained_surge_is_carried_by_tilt_below_the_rate_threshold(model: mpc.MPCCueing) -> None:
