@@ -1,57 +1,55 @@
 """Model-predictive motion cueing on OSQP: perceived-cue tracking under the rig's actuator limits.
 
-Status (issue 11, item 3): work in progress, **not registered** in :mod:`motionbase.cueing.algorithm`,
-so ``--cueing mpc`` is refused.  What holds (tests/cueing/test_mpc.py): actuator limits under 1 g steps
-and 100 °/s rates, a sustained surge carried by tilt at ≤ 3 °/s, causal streaming equal to batch, a
-counted safe fallback on solver failure, strict loading.  What does not yet: with unlimited workspace
-and no gravity the platform should reproduce the aircraft's cue, and it tracks it only to 6–24 % in
-surge and sway and 50–80 % in heave (OSQP converging poorly on the heave channel: a conditioning
-problem, state scaling is the next step); the update p99 is 60 ms (iteration-limited updates, which fall
-back safely).  It is registered once that test passes.
-
 The controller predicts the platform and the pilot's vestibular error over a receding horizon and
 solves one sparse quadratic programme (OSQP) per *update*, at a lower rate than the sample rate; the
 first block's acceleration is held until the next update.  The references of this design are Dagdelen
 et al. (2009), "Model-based predictive motion cueing strategy for vehicle driving simulators", Control
 Eng. Practice 17, and Fang & Kemeny (2012), "Explicit MPC motion cueing algorithm for real-time driving
 simulator"; the formulation below is motionbase's (actuator constraints through the Jacobian instead of
-a per-DOF box).
+a per-DOF box, the block cost integrated exactly, an LQ terminal cost).
 
-Prediction model (continuous, small angles, all six DOF)
---------------------------------------------------------
-* **Platform**: double integrators ``p̈ = a`` for ``p = [x, y, z, φ, θ, ψ]`` (offset from neutral in the
-  base frame, Euler angles), driven by the control ``a`` (linear and Euler-angle accelerations).
-* **Simulator cue**: specific-force deviation from rest ``f_s = [a_x + g θ, a_y − g φ, a_z]`` (the
-  tilt term in the sign convention of the washout and of :mod:`motionbase.cueing.optimal`: a resting
-  pilot pitched nose-up by θ feels ``f_x = g sin θ``, so a sustained forward specific force is carried
-  by nose-up pitch, σ = +1 for pitch, −1 for roll) and angular rate ``ω_s = [φ̇, θ̇, ψ̇]``.
+Prediction model (linear, all six DOF)
+--------------------------------------
+* **Platform**: double integrators ``ṗ = v``, ``v̇ = a`` for the translation and the small-angle
+  attitude, driven by the control ``a`` = linear and angular acceleration **in platform axes** (what
+  the pilot feels).  The motion actually commanded is not approximated: the attitude (a rotation
+  matrix) is integrated from the angular velocity and the translation from ``R a`` sample by sample,
+  and at each update the prediction's ``p``, ``v`` are set from that true motion.
+* **Simulator cue at the pilot's head** ``r_h`` (the rig's reference point, platform axes):
+  ``f_s = a_lin + ε × r_h + [g θ, −g φ, 0]`` (the tilt term in the sign convention of the washout
+  and of :mod:`motionbase.cueing.optimal`: a resting pilot pitched nose-up by θ feels ``f_x = g sin θ``)
+  and ``ω_s = ω``.  The centripetal term ``ω × (ω × r_h)`` (second order) is taken off the reference
+  at its present value.
 * **Aircraft cue** ``r = [K_f (f − f_0), K_ω ω]`` with ``f_0 = [0, 0, −g]`` (the input gains of the
-  description).
-* **Perceived error**: the otolith ``O(s)`` (specific force, per axis) and the canal ``C(s)`` (angular
-  rate) of :func:`motionbase.cueing.perception.vestibular_model`, realised by ``scipy.signal.tf2ss``,
-  driven by the *difference* ``r − [f_s, ω_s]`` (linear organs: the difference of the two sensations is
-  the organ driven by the difference).  State ``z = [x_otolith (3 axes), x_canal (3 axes), p, ṗ]``,
+  description; 1 in the presets: the optimiser trades size against workspace itself).
+* **Perceived error**: the otolith ``O(s)`` and the canal ``C(s)`` of
+  :func:`motionbase.cueing.perception.vestibular_model`, driven by the *difference* ``r − [f_s, ω_s]``
+  (linear organs), realised one unit-DC-gain lag per pole (:func:`_ss`: well scaled for ADMM) with
+  poles faster than half the update rate residualised.  State ``z = [x_otolith, x_canal, p, v]``,
   ``ż = A z + B a + E r``, perceived error ``e = H z + G a + F r``.
 * **Horizon**: ``blocks`` blocks (move blocking), the first as long as one update interval, the others
-  growing geometrically to the horizon length (default 3 s).  On each block ``a`` and ``r`` are held;
-  each block is discretised exactly (``expm`` of the augmented system).
+  growing geometrically to the horizon length (6 s in the presets); on each block ``a`` and ``r`` are
+  held and the model is discretised exactly (``expm`` of the augmented system).
 
 Cost and constraints of one update
 ----------------------------------
-``J = Σ_k h_k (e_kᵀ Q e_k + p_kᵀ W_p p_k + ṗ_kᵀ W_v ṗ_k + a_kᵀ W_a a_k) + ρ Σ_k h_k (s_φ,k + s_θ,k)``,
-evaluated at the block ends (``h_k`` the block length), subject to the block dynamics and
+``J = Σ_k ∫_block k (eᵀ Q e + pᵀ W_p p + vᵀ W_v v + aᵀ W_a a) dt + V_N(z_N) + ρ Σ_k h_k (s_φ,k + s_θ,k)``:
 
-* **actuator lengths, velocities, accelerations**: ``L(p) ≈ L_0 + M (p − p_0)``, ``L̇ ≈ M ṗ``,
-  ``L̈ ≈ M a`` with ``M = J(p_0) · diag(I, E(p_0))`` (the Jacobian of
-  :func:`motionbase.platform.kinematics.jacobian` at the pose of the update, times the Euler-rate to
-  angular-velocity matrix), refreshed at every update; the rig's limits are shrunk by the margins of
-  the description (linearisation error, the velocity-product terms of ``L̈`` and the motion between
-  block ends);
-* **tilt rate**: ``|φ̇ − K_ω p| ≤ λ + s_φ``, ``|θ̇ − K_ω q| ≤ λ + s_θ``, ``s ≥ 0``: the platform's roll and
-  pitch rate beyond the aircraft's own rate, i.e. the rotation the pilot feels that the aircraft does
-  not have (the tilt-coordination rate), is kept below the threshold λ (default 3 °/s; the bound
-  used is λ − eps, the solver's tolerance).  The bound is an L1 penalty (ρ = 100 by default: exact
-  in the tests, while 1e4 makes OSQP 40 times slower), so the QP never becomes infeasible because of it.
+* the integral over each block is exact (Van Loan 1978, :func:`_integrated_cost`).  With the cost
+  sampled at the block ends only, the optimiser hid perceived errors between them (25 % yaw-rate
+  error at zero cost);
+* ``V_N(z) = zᵀ P z + 2 zᵀ Π r_N`` is the infinite-horizon cost-to-go of the unconstrained problem
+  with the last reference held (:func:`_terminal_cost`), so the horizon is not myopic;
+* **actuator lengths, velocities, accelerations**: ``L(p) ≈ L_0 + M (p − p_0)``, ``L̇ ≈ M v``,
+  ``L̈ ≈ M a`` with ``M = J(p_0) · diag(R, R)`` (the Jacobian of
+  :func:`motionbase.platform.kinematics.jacobian` at the pose of the update, velocities mapped from
+  platform axes to {B}), refreshed at every update, at every block end; the rig's limits shrunk by
+  the margins of the description (linearisation error, the velocity-product terms of ``L̈``, the
+  motion between block ends);
+* **tilt rate**: ``|φ̇ − K_ω p| ≤ λ + s_φ``, ``|θ̇ − K_ω q| ≤ λ + s_θ``, ``s ≥ 0``: the platform's roll
+  and pitch rate beyond the aircraft's own (the tilt-coordination rate) is kept below the threshold λ
+  (default 3 °/s; the bound used is λ − eps, the solver's tolerance), an exact L1 penalty (ρ = 100) so
+  the QP never becomes infeasible because of it.
 
 Reference modes
 ---------------
@@ -62,26 +60,24 @@ Reference modes
 Updates, failure and fallback
 -----------------------------
 The QP is solved every ``round(1 / (update_rate · dt))`` samples (≥ 1), from the current state, warm
-started from the previous solution (kept in the state; OSQP's adaptive ρ is off, because it would
-carry hidden solver history between updates).  A status
-other than *solved* (infeasible, iteration or time limit reached, non-finite) is counted in the state
-(``failures``) and replaced by a safe command: a critically damped deceleration towards neutral
-(``a = −ω_f² p − 2 ω_f ṗ``), scaled so that ``|M a|`` stays within the acceleration limit.
+started from the previous solution (kept in the state), with OSQP's adaptive ρ at a fixed interval and
+solution polishing (one reduced KKT solve on the active set ADMM found: without it, the 1e-3
+tolerance left 60 % heave-tracking error on the unlimited-workspace test).  "Solved inaccurate" is
+used and counted (``inaccurate``).  Any other status (infeasible, iteration or time limit, non-finite)
+is counted (``failures``) and replaced by a safe command: a critically damped deceleration towards
+neutral (``a = −ω_f² p − 2 ω_f v``), scaled so that ``|M a|`` stays within the acceleration limit.
+Whatever the QP returns, the kinematic limit check of the pipeline and, live, the safety stage still
+stand behind it.
 
 Streaming and batch
 -------------------
 :func:`run` and :func:`step` call the same per-sample function with the same cached solver.  In causal
-mode they agree to OSQP round-off (~1e-10: the in-place matrix update of the one solver re-scales from
-its previous data, so its round-off depends on the solver's history, not only on the state); with
-``reproducible = true`` (a fresh solver per update) they are bit-for-bit identical.  Both are tested.
-The platform motion between samples is exact for the held acceleration (the same discretised model
-the QP predicts with).
+mode they agree to OSQP round-off (~1e-10: the one solver's in-place update re-scales from its previous
+data and keeps its adapted ρ, so its round-off depends on its history); with ``reproducible = true``
+(a fresh solver per update) they are bit-for-bit identical.  Both are tested.
 
-Known limitation
-----------------
-ADMM converges slowly on some problems of this formulation (the fast organ poles and the spread of the
-weights make it ill-conditioned): with tiny washout weights and no gravity, heave tracking stalls at
-OSQP's "solved inaccurate" and falls back.  Scaling the states is the next step.
+An MPC description names a rig; :func:`for_rig` (called by the pipeline and the live loop through
+:func:`motionbase.cueing.algorithm.for_rig`) binds it to the rig actually moved.
 """
 
 from __future__ import annotations
@@ -203,7 +199,7 @@ class MPCCueing:
     rig: str = "electric-6dof"
     vestibular: str = "telban-cardullo-2005"
     mode: Literal["preview", "causal"] = "preview"
-    horizon: float = 3.0
+    horizon: float = 6.0
     blocks: int = 25
     update_rate: float = 50.0
     specific_force_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -271,8 +267,9 @@ class MPCState(NamedTuple):
     axes; set from the true motion at each update); ``accel``: the held command ``a`` (6: linear and
     angular acceleration, platform axes); ``reference``: the aircraft cue of the previous sample (6);
     ``attitude``: the platform's rotation matrix {P}→{B} (3, 3) and ``translation``: its position
-    and velocity in {B} (6), the true motion, integrated from the command; ``ws_x``, ``ws_y``: OSQP
-    warm start; ``counters``: ``[samples, updates, failures, inaccurate]``.
+    and velocity in {B} (6), the true motion, integrated from the command; ``rho`` (1): OSQP's step
+    size after the last update (adaptive); ``ws_x``, ``ws_y``: OSQP warm start; ``counters``:
+    ``[samples, updates, failures, inaccurate]``.
     """
 
     z: np.ndarray
@@ -280,6 +277,7 @@ class MPCState(NamedTuple):
     reference: np.ndarray
     attitude: np.ndarray
     translation: np.ndarray
+    rho: np.ndarray
     ws_x: np.ndarray
     ws_y: np.ndarray
     counters: np.ndarray
@@ -426,6 +424,36 @@ def _integrated_cost(A: np.ndarray, Bu: np.ndarray, Qc: np.ndarray, h: float) ->
     return 0.5 * (W + W.T)
 
 
+def _terminal_cost(
+    Ad: np.ndarray, Bd: np.ndarray, Ed: np.ndarray, W: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Cost-to-go ``zᵀ P z + 2 zᵀ Π r`` beyond the horizon: infinite-horizon LQ with ``r`` held.
+
+    ``P`` solves the discrete Riccati equation of the block model ``z⁺ = A z + B a + E r`` with the
+    block's integrated cost ``W`` (cross terms included); with ``K`` the LQ gain,
+    ``Π = (I − (A − BK)ᵀ)⁻¹ [W_zr + AᵀPE − Kᵀ (W_ar + BᵀPE)]`` is the linear term of the value
+    function for a constant ``r`` (derived from the Bellman equation).  Without it a 3-s horizon is
+    myopic: it banks the platform with the aircraft and cannot see the long return at the
+    tilt-rate limit (B737 turns: a 4.6-threshold false sway cue).  ``None`` when the Riccati
+    equation has no stabilising solution (e.g. no washout weight at all: nothing pulls the
+    platform home, and the horizon alone is the design).
+    """
+    n, m = Bd.shape
+    Wzz, Wza, Wzr = W[:n, :n], W[:n, n : n + m], W[:n, n + m :]
+    Waa, War = W[n : n + m, n : n + m], W[n : n + m, n + m :]
+    try:
+        P = linalg.solve_discrete_are(Ad, Bd, Wzz, Waa, s=Wza)
+        G = Waa + Bd.T @ P @ Bd
+        K = np.linalg.solve(G, Wza.T + Bd.T @ P @ Ad)
+        closed = Ad - Bd @ K
+        if not np.all(np.isfinite(P)) or np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0 - 1e-9:
+            return None
+        Pi = np.linalg.solve(np.eye(n) - closed.T, Wzr + Ad.T @ P @ Ed - K.T @ (War + Bd.T @ P @ Ed))
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    return 0.5 * (P + P.T), Pi
+
+
 class _Problem:
     """The QP of one sample interval: block models, cost, constraint pattern and the OSQP solver."""
 
@@ -459,6 +487,8 @@ class _Problem:
         z_, a_, r_ = slice(0, nz), slice(nz, nz + 6), slice(nz + 6, nz + 12)
         # Block k's cost is a form in its start state (z_{k-1}, or the known z0 for k = 0), a_k and r_k.
         self.cost_z0a = cost[0][z_, a_]  # times z0: block 0's linear term in a_0
+        Ad_last, Bd_last, Ed_last = blocks[-1]
+        self.terminal = _terminal_cost(Ad_last, Bd_last, Ed_last, cost[-1])
         self.cost_zr = np.array([c[z_, r_] for c in cost])  # times r_k: the linear term in z_{k-1}
         self.cost_ar = np.array([c[a_, r_] for c in cost])  # times r_k: the linear term in a_k
         P = sparse.lil_matrix((nvar, nvar))
@@ -470,6 +500,9 @@ class _Problem:
                 P[zs, zs] = 2.0 * cost[k][z_, z_]
                 P[zs, us] = 2.0 * cost[k][z_, a_]
                 P[us, zs] = 2.0 * cost[k][a_, z_]
+        if self.terminal is not None:  # on the state at the end of the horizon
+            zN = slice((N - 1) * nz, N * nz)
+            P[zN, zN] = 2.0 * self.terminal[0]
         P = sparse.triu(sparse.csc_matrix(P), format="csc")
         P.eliminate_zeros()
         # Constraint rows: dynamics (N nz), lengths, velocities, accelerations (6N each), tilt rate (4N), s ≥ 0 (2N).
@@ -535,23 +568,40 @@ class _Problem:
         self.solver = osqp.OSQP()
         self.solver.setup(P, self.q, A, lo, hi, **self.settings)
 
-    def solve(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray, vals: np.ndarray, x0: np.ndarray, y0: np.ndarray):
+    def solve(
+        self,
+        q: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        vals: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        rho: float,
+    ) -> tuple[Any, float]:
         """Update the persistent OSQP solver (or set up a fresh one if ``reproducible``), warm start, solve.
+
+        ``rho`` is the state's step size (adaptive ρ changes it during a solve): the solver starts from
+        it, so the result depends on the state and not on which run used the cached solver last; the
+        extra factorisation that setting it costs is paid only when the two differ (they do not, in
+        one sequential run).  Returns the OSQP result and the ρ the solver ended with.
 
         OSQP's in-place update of the constraint matrix re-scales the data starting from the solver's
         previous (scaled) copy, which leaves round-off (~1e-10 in the solution) that depends on the
         solver's history; a fresh solver per update depends on the state alone (bit-for-bit), at the
-        price of a full setup (~5 ms instead of ~2 ms).
+        price of a full setup.
         """
         if self.fresh:
             A = sparse.csc_matrix((vals[self.perm], self.Aind, self.Aptr), shape=(self.m, self.nvar))
             solver = osqp.OSQP()
-            solver.setup(self.P, q, A, lo, hi, **self.settings)
+            solver.setup(self.P, q, A, lo, hi, **{**self.settings, "rho": rho})
         else:
             solver = self.solver
+            if solver._solver.get_settings().rho != rho:
+                solver.update_settings(rho=rho)
             solver.update(q=q, l=lo, u=hi, Ax=vals[self.perm])
         solver.warm_start(x=x0, y=y0)
-        return solver.solve(raise_error=False)
+        result = solver.solve(raise_error=False)
+        return result, float(solver._solver.get_settings().rho)
 
 
 # ----------------------------------------------------------------------------- one sample
@@ -617,7 +667,9 @@ def _update(model: MPCCueing, pr: _Problem, s: MPCState, refs: np.ndarray) -> No
     q[: (N - 1) * nz] = 2.0 * np.einsum("kij,kj->ki", pr.cost_zr[1:], refs[1:]).ravel()
     q[pr.nu0 : pr.ns0] = 2.0 * np.einsum("kij,kj->ki", pr.cost_ar, refs).ravel()
     q[pr.nu0 : pr.nu0 + 6] += 2.0 * (pr.cost_z0a.T @ z0)
-    res = pr.solve(q, lo, hi, vals, s.ws_x, s.ws_y)
+    if pr.terminal is not None:
+        q[(N - 1) * nz : N * nz] = 2.0 * (pr.terminal[1] @ refs[-1])
+    res, s.rho[0] = pr.solve(q, lo, hi, vals, s.ws_x, s.ws_y, float(s.rho[0]))
     s.counters[1] += 1
     x = res.x
     status = res.info.status_val
@@ -735,6 +787,7 @@ def initial_state(model: MPCCueing, dt: float, trim: VehicleSample | None = None
         reference,
         attitude,
         np.zeros(6),
+        np.array([model.rho]),
         np.zeros(pr.nvar),
         np.zeros(pr.m),
         np.zeros(4, dtype=np.int64),
@@ -927,7 +980,7 @@ class MPCSpec(Spec):
     rig: str = "electric-6dof"
     vestibular: str = "telban-cardullo-2005"
     mode: Literal["preview", "causal"] = "preview"
-    horizon: Annotated[float, Field(gt=0.0, le=60.0, allow_inf_nan=False)] = 3.0
+    horizon: Annotated[float, Field(gt=0.0, le=60.0, allow_inf_nan=False)] = 6.0
     blocks: Annotated[int, Field(ge=2, le=200)] = 25
     update_rate: Annotated[float, Field(gt=0.0, le=2000.0, allow_inf_nan=False)] = 50.0
     gravity: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] = STANDARD_GRAVITY
@@ -1006,7 +1059,7 @@ def load_mpc(name_or_path: str | Path) -> MPCCueing:
     --------
     >>> model = load_mpc("electric-6dof")
     >>> model.rig, model.mode, model.horizon
-    ('electric-6dof', 'preview', 3.0)
+    ('electric-6dof', 'preview', 6.0)
     """
     data, where = presets.load_toml(PRESET_FOLDER, name_or_path, "mpc cueing")
     return mpc_from_dict(data, where)

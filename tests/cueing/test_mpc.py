@@ -65,8 +65,9 @@ def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mp
     Washout weights zero, a tiny control weight, the QP every sample.  Checked through the pipeline's
     own cue at the pilot's head (``simulator_cue`` + ``at_reference_point``: the full nonlinear
     kinematics, lever arm included) and through the vestibular model of ``perception`` (an
-    independent realisation of the organs).  What remains: the angular rate ramps within a sample
-    while the recorded rate is a sample, half a sample of rate change (≈ 2–4 %).
+    independent realisation of the organs).  What remains (≈ 1–2 %): the controller's organ models
+    drop the lags faster than half its update rate (the 16 ms otolith, 5 ms canal), and the rate
+    ramps within a sample while the recorded rate is a sample.
     """
     free = replace(
         model,
@@ -78,6 +79,7 @@ def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mp
         acceleration_margin=0.0,
         tilt_rate_limit=10.0,
         update_rate=1.0 / DT,
+        horizon=3.0,  # the issue's floor; finer blocks than the presets' 6 s
     )
     t = np.arange(0.0, 6.0, DT)
 
@@ -99,8 +101,7 @@ def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mp
     def relative_rms(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.sqrt(np.mean((a[late] - b[late]) ** 2, axis=0) / np.mean(b[late] ** 2, axis=0))
 
-    assert np.all(relative_rms(got, want)[:3] < 0.01), relative_rms(got, want)
-    assert np.all(relative_rms(got, want)[3:] < 0.05), relative_rms(got, want)
+    assert np.all(relative_rms(got, want) < 0.02), relative_rms(got, want)
     vestibular = perception.vestibular_model(free.vestibular)
     still = np.zeros_like(f)
 
@@ -112,7 +113,7 @@ def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mp
         )
         return np.hstack([p.specific_force, p.angular_velocity])
 
-    assert np.all(relative_rms(sensed(got), sensed(want)) < 0.05), relative_rms(sensed(got), sensed(want))
+    assert np.all(relative_rms(sensed(got), sensed(want)) < 0.03), relative_rms(sensed(got), sensed(want))
     # The test can fail: the same run with the cost at the block ends only, or with the command in
     # the base frame, misses by 10-60 % on some axis (measured while building the model).
 
@@ -120,12 +121,12 @@ def test_with_unlimited_workspace_and_no_gravity_the_cue_is_reproduced(model: mp
 def test_sustained_surge_is_carried_by_tilt_below_the_rate_threshold(model: mpc.MPCCueing) -> None:
     t = np.arange(0.0, 10.0, DT)
     f = _rest(t)
-    f[t >= 1.0, 0] = 2.0  # × gain 0.5: 1 m/s² to carry
+    f[t >= 1.0, 0] = 2.0  # m/s² to carry, times the input gain
     platform, state = mpc.run(model, _motion(t, f, np.zeros((t.size, 3))), return_state=True)
     assert state.failures == 0
     rate = np.abs(platform.angular_velocity[:, 1])
     assert rate.max() <= model.tilt_rate_limit + 1e-4
-    target = math.asin(1.0 / STANDARD_GRAVITY)
+    target = math.asin(2.0 * model.specific_force_gain[0] / STANDARD_GRAVITY)
     assert platform.pose[-1, 4] == pytest.approx(target, rel=0.1)  # nose-up tilt holds the force
     assert abs(platform.pose[-1, 0]) < 0.05  # the translation washes out
 
@@ -200,7 +201,7 @@ def test_solver_failure_is_counted_and_the_fallback_stays_within_limits(model: m
 def test_preset_loads_and_a_bad_field_is_one_line(tmp_path: Path) -> None:
     assert "electric-6dof" in mpc.preset_names()
     model = mpc.load_mpc("electric-6dof")
-    assert (model.rig, model.mode, model.horizon, model.blocks) == ("electric-6dof", "preview", 3.0, 25)
+    assert (model.rig, model.mode, model.horizon, model.blocks) == ("electric-6dof", "preview", 6.0, 25)
     assert model.tilt_rate_limit == pytest.approx(math.radians(3.0))
     assert mpc.parameters(model)["weights"]["force_error"] == [1.0, 1.0, 0.369]
     data = tomllib.loads((resources.files("motionbase.presets") / "mpc" / "electric-6dof.toml").read_text())
