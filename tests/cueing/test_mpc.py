@@ -218,3 +218,65 @@ def test_preset_loads_and_a_bad_field_is_one_line(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as err:
         mpc.load_mpc(path)
     assert "weights.force_error" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_integrated_cost_equals_quadrature(model: mpc.MPCCueing) -> None:
+    """Van Loan's block integral, halved and doubled, against a fine trapezoidal quadrature of e^{Āᵀt} Q e^{Āt}."""
+    from scipy.linalg import expm
+
+    A, B, E, H, G, F = mpc._continuous(model)
+    HGF = np.hstack([H, G, F])
+    Qc = HGF.T @ np.diag(model.weights.force_error + model.weights.rate_error) @ HGF
+    Bu = np.hstack([B, E])
+    n, m = A.shape[0], Bu.shape[1]
+    for h in (0.02, 0.3):  # 0.3 s: e^{200 h} = 1e26 without the halving
+        W = mpc._integrated_cost(A, Bu, Qc, h)
+        Abar = np.zeros((n + m, n + m))
+        Abar[:n, :n], Abar[:n, n:] = A, Bu
+        t = np.linspace(0.0, h, 6001)
+        step = expm(Abar * (t[1] - t[0]))
+        phi, quad = np.eye(n + m), np.zeros_like(W)
+        for k in range(t.size):
+            weight = (0.5 if k in (0, t.size - 1) else 1.0) * (t[1] - t[0])
+            quad += weight * phi.T @ Qc @ phi
+            phi = step @ phi
+        assert np.abs(W - quad).max() <= 1e-5 * np.abs(quad).max(), h
+        assert np.linalg.eigvalsh(W).min() >= -1e-9 * np.abs(W).max()  # a cost: positive semidefinite
+
+
+def test_terminal_cost_is_the_bellman_fixed_point(model: mpc.MPCCueing) -> None:
+    """V(z) = zᵀPz + 2zᵀΠr solves V(z) + c = min_a [stage(z, a, r) + V(Az + Ba + Er)] for every z (c constant).
+
+    The minimum over ``a`` is taken here by solving its normal equations directly, not with the module's gain.
+    """
+    pr = model.problem(DT)
+    assert pr.terminal is not None
+    P, Pi = pr.terminal
+    A, B, E, H, G, F = mpc._continuous(model, fastest=0.5 / (pr.every * DT))
+    w = model.weights
+    HGF = np.hstack([H, G, F])
+    Qc = HGF.T @ np.diag(w.force_error + w.rate_error) @ HGF
+    nz = A.shape[0]
+    Qc[pr.ip : pr.ip + 6, pr.ip : pr.ip + 6] += np.diag(w.position)
+    Qc[pr.iv : pr.iv + 6, pr.iv : pr.iv + 6] += np.diag(w.velocity)
+    Qc[nz : nz + 6, nz : nz + 6] += np.diag(w.acceleration)
+    W = mpc._integrated_cost(A, np.hstack([B, E]), Qc, float(pr.h[-1]))
+    Ad, Bd, Ed = mpc._discretise(A, B, E, float(pr.h[-1]))
+    rng = np.random.default_rng(3)
+    r = rng.normal(size=6) * [1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
+
+    def V(z: np.ndarray) -> float:
+        return float(z @ P @ z + 2.0 * z @ Pi @ r)
+
+    def bellman(z: np.ndarray) -> float:
+        # stage + V(next) = aᵀ M a + 2 aᵀ b + const(z): minimise by M a = −b.
+        Waa, Wza, War = W[nz : nz + 6, nz : nz + 6], W[:nz, nz : nz + 6], W[nz : nz + 6, nz + 6 :]
+        M = Waa + Bd.T @ P @ Bd
+        b = Wza.T @ z + War @ r + Bd.T @ P @ (Ad @ z + Ed @ r) + Bd.T @ Pi @ r
+        a = np.linalg.solve(M, -b)
+        x = np.concatenate([z, a, r])
+        return float(x @ W @ x) + V(Ad @ z + Bd @ a + Ed @ r) - V(z)
+
+    values = [bellman(rng.normal(size=nz)) for _ in range(4)]
+    scale = max(abs(V(rng.normal(size=nz))) for _ in range(4))
+    assert np.ptp(values) <= 1e-8 * scale, values
