@@ -556,7 +556,6 @@ class _Problem:
             verbose=False,
             adaptive_rho=True,
             adaptive_rho_interval=25,  # a fixed interval (OSQP's default adapts on the setup time: machine-dependent)
-            check_termination=5,  # (default 25): most updates converge in 5-15 iterations
             rho=model.rho,
             eps_abs=model.eps,
             eps_rel=model.eps,
