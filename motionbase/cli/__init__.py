@@ -8,13 +8,17 @@ with exit code 2.
   (:data:`~motionbase.cli.app.FLAG_FOR_PARAMETER`), shared options and helpers,
   and the core commands (``rig``, ``ik``, ``fk``, ``cue``, ``identify``, ``demo``,
   ``report``, ``drive``, ``stream``);
-* :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``.
+* :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``;
+* :mod:`motionbase.cli.tune`: ``motionbase tune`` (a cueing algorithm's parameters searched for a rig).
 
 A new command lives in its own module here, registers on ``app`` (or a
 sub-app) from :mod:`motionbase.cli.app`, and is imported below.
 """
 
-from motionbase.cli import experiments  # noqa: F401  (registers its commands)
+from motionbase.cli import (
+    experiments,  # noqa: F401  (registers its commands)
+    tune,  # noqa: F401  (registers its command)
+)
 from motionbase.cli.app import FLAG_FOR_PARAMETER, app, flag_words, main
 
 __all__ = ["FLAG_FOR_PARAMETER", "app", "flag_words", "main"]

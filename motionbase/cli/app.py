@@ -58,6 +58,13 @@ FLAG_FOR_PARAMETER = {
     "telemetry_timeout": "--telemetry-timeout",
     "rig": "--rig",
     "cueing": "--cueing",
+    "vehicles": "--vehicle",
+    "validate": "--validate",
+    "evaluations": "--evaluations",
+    "seed": "--seed",
+    "workers": "--workers",
+    "tuned_name": "--name",
+    "margin": "--margin",
 }
 
 _LEADING_PARAMETER = re.compile(r"^([a-z_]+)(:| must)")
@@ -267,7 +274,9 @@ RigOption = Annotated[str, typer.Option("--rig", help="Rig preset name or TOML f
 WashoutOption = Annotated[
     Optional[str],
     typer.Option(
-        "--washout", help="Classical-washout preset (paper-000, hexapod-typical) or TOML file: --cueing classical:P."
+        "--washout",
+        help="Classical-washout preset (paper-000, hexapod-typical, tuned-electric-6dof, tuned-hydraulic-6dof) "
+        "or TOML file: --cueing classical:P.",
     ),
 ]
 CueingOption = Annotated[
@@ -275,8 +284,10 @@ CueingOption = Annotated[
     typer.Option(
         "--cueing",
         help='Cueing algorithm ALGO[:PRESET], or FILE.toml (its algorithm = "ALGO" key; none: classical). '
-        "ALGO: classical (presets paper-000, hexapod-typical) or optimal (preset lq-hexapod; "
-        "linear-quadratic, Sivan et al. 1982). Default classical:paper-000.",
+        "ALGO: classical (presets paper-000, hexapod-typical, tuned-electric-6dof, tuned-hydraulic-6dof); "
+        "optimal (preset lq-hexapod; linear-quadratic, Sivan et al. 1982); "
+        "or mpc (presets electric-6dof, hydraulic-6dof; model-predictive on OSQP, constrained by the rig it "
+        "moves). Default classical:paper-000.",
     ),
 ]
 DEFAULT_CUEING = "classical:paper-000"
@@ -756,6 +767,15 @@ def drive_command(
         f"samples used {data['samples_used']}; malformed {data['malformed']}",
         highlight=False,
     )
+    worker = data["cueing_worker"]
+    if worker:
+        rate, upd = worker["achieved_update_rate_hz"], worker["update_time_ms"]
+        console.print(
+            f"cueing worker: {worker['updates']} updates at {_fmt_or_dash(rate, '.1f')} Hz "
+            f"(asked {worker['update_rate_hz']:g}); update time p50 {_fmt_or_dash(upd['p50'], '.1f')} ms, "
+            f"p99 {_fmt_or_dash(upd['p99'], '.1f')} ms; fallbacks {worker['fallbacks']}",
+            highlight=False,
+        )
 
 
 @app.command("stream")

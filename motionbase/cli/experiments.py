@@ -11,7 +11,9 @@ import typer
 from rich.table import Table
 
 from motionbase.cli.app import (
+    FLAG_FOR_PARAMETER,
     NoReportOption,
+    RigOption,
     _and_report,
     _check_out_dir,
     _fmt_or_dash,
@@ -20,6 +22,7 @@ from motionbase.cli.app import (
     console,
     experiment_app,
 )
+from motionbase.errors import ConfigError
 from motionbase.hydraulic.plants import PlantKind
 
 
@@ -112,3 +115,96 @@ def rotary_rig_command(
         f"{time.perf_counter() - started:.1f} s",
         highlight=False,
     )
+
+
+# The cueing comparison's parameters in flag words (see cli.app.FLAG_FOR_PARAMETER).
+FLAG_FOR_PARAMETER.update({"scenarios": "--scenarios", "algorithms": "--algorithms", "specs": "--spec"})
+
+
+def _names(text: str | None) -> list[str] | None:
+    """A comma-separated option as a list of names (None: the option was not given)."""
+    return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
+
+
+def _specs(items: list[str] | None) -> dict[str, str]:
+    """``--spec NAME=SPEC`` options as a mapping."""
+    out = {}
+    for item in items or []:
+        name, sep, spec = item.partition("=")
+        if not sep or not name.strip() or not spec.strip():
+            raise ConfigError(
+                f"specs: expected ALGORITHM=SPEC (e.g. classical-tuned=classical:hexapod-typical), got {item!r}"
+            )
+        out[name.strip()] = spec.strip()
+    return out
+
+
+@experiment_app.command("cueing-comparison")
+@_user_errors
+def cueing_comparison_command(
+    rig: RigOption = "electric-6dof",
+    out: Annotated[str, typer.Option("--out", help="Output directory.")] = "cueing-comparison",
+    duration: Annotated[
+        Optional[float], typer.Option("--duration", help="Cap on each scenario's length, s (default: its own).")
+    ] = None,
+    scenarios: Annotated[
+        Optional[str],
+        typer.Option("--scenarios", help="Comma-separated subset of the scenarios (default: the five of the study)."),
+    ] = None,
+    algorithms: Annotated[
+        Optional[str], typer.Option("--algorithms", help="Comma-separated subset of the algorithms (default all).")
+    ] = None,
+    spec: Annotated[
+        Optional[list[str]],
+        typer.Option(
+            "--spec",
+            help="ALGORITHM=SPEC: load this cueing model for an algorithm instead (a stand-in); repeatable.",
+        ),
+    ] = None,
+    no_report: NoReportOption = False,
+) -> None:
+    """Every cueing algorithm on the built-in flights (issue 11 item 6; after Nahon & Reid 1990): score,
+    violations, stroke, cost per step."""
+    from motionbase.experiments.cueing_comparison import DONE_WHEN, run_cueing_comparison
+
+    _check_out_dir(out)
+    started = time.perf_counter()
+    with _Progress(f"cueing comparison ({rig})") as bar:
+        summary = run_cueing_comparison(
+            out,
+            rig=rig,
+            scenarios=_names(scenarios),
+            algorithms=_names(algorithms),
+            duration_s=duration,
+            specs=_specs(spec),
+            progress=bar.update,
+            report=not no_report,
+        )
+    table = Table("scenario", "algorithm", "score", "viol.", "stroke %", "µs/step")
+    winners = summary["winners"]
+    for row in summary["rows"]:
+        best = winners.get(row["scenario"]) == row["algorithm"]
+        table.add_row(
+            row["scenario"],
+            row["algorithm"] + (" *" if best else ""),
+            _fmt_or_dash(row["score"], ".3f"),
+            str(row["violations"]),
+            f"{row['peak_stroke_use_pct']:.0f}",
+            f"{row['us_per_step']:.3g}",
+        )
+    console.print(table)
+    console.print(
+        f"rig {summary['rig']}; * the winner: lowest score within the limits; viol.: limit violations; "
+        f"per-axis perceived correlations in {out}/table.csv",
+        highlight=False,
+    )
+    for key in DONE_WHEN:
+        value = summary[key]
+        console.print(f"{key}: {'not run' if value is None else str(value).lower()}", highlight=False)
+    console.print(
+        f"wrote {out}/table.csv, summary.json, perceived.parquet, figures{_and_report(no_report)} in "
+        f"{time.perf_counter() - started:.1f} s",
+        highlight=False,
+    )
+    if not no_report:
+        console.print(f"report: {Path(out) / 'report.html'}", highlight=False)

@@ -34,6 +34,9 @@ built-in kinds, and where their loaders live:
 ``rotary-rig``
     :mod:`motionbase.experiments.rotary_rig_report`, for
     :func:`motionbase.experiments.rotary_rig.run_rotary_rig`.
+``tune``
+    :mod:`motionbase.experiments.tune_report`, for
+    :func:`motionbase.experiments.tune.run_tune`.
 ``drive``
     :mod:`motionbase.live.drive_report`, for what ``motionbase drive`` logs
     (a drive log and its loop statistics; no ``summary.json`` needed).
@@ -51,8 +54,10 @@ from pathlib import Path
 
 # The producers of the built-in run kinds, imported for their registration (see the module docstring).
 import motionbase.cueing.report_content  # noqa: F401
+import motionbase.experiments.cueing_comparison_report  # noqa: F401
 import motionbase.experiments.hydraulic_robustness_report  # noqa: F401
 import motionbase.experiments.rotary_rig_report  # noqa: F401
+import motionbase.experiments.tune_report  # noqa: F401
 import motionbase.live.drive_report  # noqa: F401
 from motionbase.errors import ConfigError, DataError
 from motionbase.io import REPORT_FILE, SUMMARY_FILE, write_text

@@ -52,6 +52,22 @@ Scenarios
     3 s, to −30° at 15 s, wings level at 28 s, then a rudder doublet ±0.3 at
     32–36 s (sideslip, yaw); altitude held through pitch, controls slewed as
     a pilot moves them.  45 s.
+``b737-landing``
+    Boeing 737, gear down and full flap, trimmed on a 3° glideslope at 200 ft
+    and 140 kt CAS: the glideslope held through pitch, flare from 40 ft (sink
+    rate brought down in proportion to height, throttle to idle over 3 s),
+    main-gear touchdown at about 2 ft/s sink, nose lowered, brakes 2 s later;
+    rollout.  Heave and pitch cues of a landing.  30 s.
+``b737-pitch``
+    Boeing 737 trimmed at 10 000 ft and 250 kt CAS: pitch attitude +5° at 2 s,
+    back to trim at 10 s (pitch rates of about 3 °/s, ±0.3 g), then an elevator
+    doublet ∓0.15 at 18–21 s and the free short-period and phugoid response;
+    wings held level, elevator slewed as a pilot moves it.  30 s.
+``b737-yaw``
+    Boeing 737 trimmed at 10 000 ft and 250 kt CAS: a rudder doublet ±0.2 at
+    2–6 s and the Dutch roll after it, then a rudder step 0.15 at 16–24 s (a
+    steady sideslip) and its release; wings held level through the ailerons.
+    30 s.
 ``jsbsim:<script>``
     Any JSBSim script, a path relative to the JSBSim root (``jsbsim:scripts/c1723.xml``)
     or absolute; run to its end time or ``duration_s``.
@@ -269,6 +285,114 @@ def _start_b737_turns(fdm: jsbsim.FGFDMExec) -> Pilot:
     return pilot
 
 
+def _schedule(table: tuple[tuple[float, float], ...], t: float) -> float:
+    """The value of a ``((until s, value), ...)`` table at time ``t`` (the last row's ``until`` is ∞)."""
+    return next(value for until, value in table if t < until)
+
+
+def _slew(current: float, target: float, step: float) -> float:
+    """``current`` moved towards ``target`` by at most ``step`` (a pilot moves a control in fractions of a second)."""
+    return current + float(np.clip(target - current, -step, step))
+
+
+def _start_b737_cruise(fdm: jsbsim.FGFDMExec) -> None:
+    """The 737 trimmed straight and level at 10 000 ft and 250 kt CAS, gear up."""
+    _load(fdm, "737")
+    fdm["ic/lat-geod-deg"], fdm["ic/long-gc-deg"] = 47.0, -122.0
+    fdm["ic/h-sl-ft"], fdm["ic/vc-kts"], fdm["ic/psi-true-deg"], fdm["ic/gamma-deg"] = 10000.0, 250.0, 0.0, 0.0
+    fdm.run_ic()
+    fdm["propulsion/set-running"] = -1
+    fdm["gear/gear-cmd-norm"] = fdm["gear/gear-pos-norm"] = 0.0
+    _trim(fdm, 1)
+
+
+def _start_b737_landing(fdm: jsbsim.FGFDMExec) -> Pilot:
+    glideslope, flare_ft, brakes_after_s = math.radians(-3.0), 40.0, 2.0
+    _load(fdm, "737")
+    fdm["ic/lat-geod-deg"], fdm["ic/long-gc-deg"], fdm["ic/terrain-elevation-ft"] = 47.0, -122.0, 0.0
+    fdm["ic/h-agl-ft"], fdm["ic/vc-kts"], fdm["ic/psi-true-deg"] = 200.0, 140.0, 0.0
+    fdm["ic/gamma-deg"] = math.degrees(glideslope)
+    fdm.run_ic()
+    fdm["propulsion/set-running"] = -1
+    fdm["gear/gear-cmd-norm"] = fdm["gear/gear-pos-norm"] = 1.0
+    fdm["fcs/flap-cmd-norm"] = fdm["fcs/flap-pos-norm"] = 1.0  # landing flap, already out
+    _trim(fdm, 1)  # full trim on the glideslope
+    pitch0, elevator0 = fdm["attitude/theta-rad"], fdm["fcs/elevator-cmd-norm"]
+    throttle0 = fdm["fcs/throttle-cmd-norm[0]"]
+    dt = fdm.get_delta_t()
+    state = {"flare_at": None, "touchdown_at": None, "integral": 0.0}
+
+    def pilot(fdm: jsbsim.FGFDMExec, t: float) -> None:
+        h, h_dot = fdm["position/h-agl-ft"], fdm["velocities/h-dot-fps"]
+        if state["touchdown_at"] is None and (fdm["gear/unit[1]/WOW"] or fdm["gear/unit[2]/WOW"]):
+            state["touchdown_at"] = t
+        if state["flare_at"] is None and h < flare_ft:
+            state["flare_at"] = t
+        if state["touchdown_at"] is not None:  # rollout: idle, nose lowered (positive elevator is nose down), brakes
+            fdm["fcs/throttle-cmd-norm[0]"] = fdm["fcs/throttle-cmd-norm[1]"] = 0.0
+            nose_down = 2.0 * fdm["attitude/theta-rad"] + 1.0 * fdm["velocities/q-rad_sec"]
+            fdm["fcs/elevator-cmd-norm"] = float(np.clip(nose_down, -1.0, 1.0))
+            if t >= state["touchdown_at"] + brakes_after_s:
+                fdm["fcs/left-brake-cmd-norm"] = fdm["fcs/right-brake-cmd-norm"] = 0.5
+            return
+        if state["flare_at"] is None:  # on the glideslope: its sink rate, through pitch (ft/s to rad)
+            pitch = pitch0 + 0.003 * (fdm["velocities/vt-fps"] * math.sin(glideslope) - h_dot)
+        else:  # flare: a sink rate in proportion to height, throttle to idle over 3 s
+            pitch = pitch0 + 0.02 * (-max(2.0, 12.0 * h / flare_ft) - h_dot)
+            idle = max(0.0, throttle0 * (1.0 - (t - state["flare_at"]) / 3.0))
+            fdm["fcs/throttle-cmd-norm[0]"] = fdm["fcs/throttle-cmd-norm[1]"] = idle
+        error = pitch - fdm["attitude/theta-rad"]
+        state["integral"] += error * dt
+        cmd = elevator0 - (4.0 * error + 1.0 * state["integral"]) + 2.0 * fdm["velocities/q-rad_sec"]
+        fdm["fcs/elevator-cmd-norm"] = float(np.clip(cmd, -1.0, 1.0))
+
+    return pilot
+
+
+def _start_b737_pitch(fdm: jsbsim.FGFDMExec) -> Pilot:
+    _start_b737_cruise(fdm)
+    pitch0, elevator0 = fdm["attitude/theta-rad"], fdm["fcs/elevator-cmd-norm"]
+    attitude_schedule = ((2.0, 0.0), (10.0, 5.0), (18.0, 0.0), (math.inf, math.nan))  # (until s, deg); nan: free
+    doublet_schedule = ((19.5, -0.15), (21.0, 0.15), (math.inf, 0.0))  # elevator about the held value
+    dt = fdm.get_delta_t()
+    state = {"elevator": elevator0, "held": elevator0, "integral": 0.0}
+
+    def pilot(fdm: jsbsim.FGFDMExec, t: float) -> None:
+        target = _schedule(attitude_schedule, t)
+        if math.isfinite(target):
+            error = pitch0 + math.radians(target) - fdm["attitude/theta-rad"]
+            state["integral"] += error * dt
+            goal = elevator0 - (3.0 * error + 0.5 * state["integral"]) + 1.5 * fdm["velocities/q-rad_sec"]
+            state["held"] = state["elevator"]
+        else:
+            goal = state["held"] + _schedule(doublet_schedule, t)
+        state["elevator"] = _slew(state["elevator"], goal, 0.5 * dt)
+        fdm["fcs/elevator-cmd-norm"] = float(np.clip(state["elevator"], -1.0, 1.0))
+        fdm["fcs/aileron-cmd-norm"] = _pd(2.0, -fdm["attitude/phi-rad"], 1.0, fdm["velocities/p-rad_sec"])
+
+    return pilot
+
+
+def _start_b737_yaw(fdm: jsbsim.FGFDMExec) -> Pilot:
+    _start_b737_cruise(fdm)
+    pitch0, elevator0, h0 = fdm["attitude/theta-rad"], fdm["fcs/elevator-cmd-norm"], fdm["position/h-sl-ft"]
+    rudder_schedule = ((2.0, 0.0), (4.0, 0.2), (6.0, -0.2), (16.0, 0.0), (24.0, 0.15), (math.inf, 0.0))
+    dt = fdm.get_delta_t()
+    cmd = {"rudder": 0.0, "aileron": 0.0}
+
+    def pilot(fdm: jsbsim.FGFDMExec, t: float) -> None:
+        cmd["rudder"] = _slew(cmd["rudder"], _schedule(rudder_schedule, t), 0.6 * dt)
+        fdm["fcs/rudder-cmd-norm"] = cmd["rudder"]
+        wings_level = _pd(2.0, -fdm["attitude/phi-rad"], 1.0, fdm["velocities/p-rad_sec"])
+        cmd["aileron"] = _slew(cmd["aileron"], wings_level, 1.0 * dt)
+        fdm["fcs/aileron-cmd-norm"] = cmd["aileron"]
+        pitch = pitch0 + 5e-4 * (h0 - fdm["position/h-sl-ft"]) - 5e-3 * fdm["velocities/h-dot-fps"]
+        elevator = elevator0 - 4.0 * (pitch - fdm["attitude/theta-rad"]) + 4.0 * fdm["velocities/q-rad_sec"]
+        fdm["fcs/elevator-cmd-norm"] = float(np.clip(elevator, -1.0, 1.0))
+
+    return pilot
+
+
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
     {
         s.name: s
@@ -286,6 +410,27 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
                 "737",
                 45.0,
                 _start_b737_turns,
+            ),
+            Scenario(
+                "b737-landing",
+                "Boeing 737 on a 3° glideslope from 200 ft: flare, touchdown and rollout",
+                "737",
+                30.0,
+                _start_b737_landing,
+            ),
+            Scenario(
+                "b737-pitch",
+                "Boeing 737 at 10 000 ft: pitch-attitude steps of 5° and an elevator doublet",
+                "737",
+                30.0,
+                _start_b737_pitch,
+            ),
+            Scenario(
+                "b737-yaw",
+                "Boeing 737 at 10 000 ft: a rudder doublet, the Dutch roll, a steady-sideslip rudder step",
+                "737",
+                30.0,
+                _start_b737_yaw,
             ),
         )
     }

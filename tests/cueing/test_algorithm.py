@@ -151,8 +151,16 @@ def test_invalid_file_names_the_field(tmp_path):
         ("mpc:no-such", "cueing: unknown mpc preset 'no-such' (presets: electric-6dof, hydraulic-6dof)"),
         ("optimal:paper-000", "cueing: unknown optimal preset 'paper-000' (presets: lq-hexapod)"),
         ("paper-000", "cueing: unknown algorithm 'paper-000' (known: classical, optimal, mpc)"),
-        ("classical:no-such", "cueing: unknown classical preset 'no-such' (presets: hexapod-typical, paper-000)"),
-        ("classical:", "cueing: 'classical:' names no preset (presets: hexapod-typical, paper-000)"),
+        (
+            "classical:no-such",
+            "cueing: unknown classical preset 'no-such' "
+            "(presets: hexapod-typical, paper-000, tuned-electric-6dof, tuned-hydraulic-6dof)",
+        ),
+        (
+            "classical:",
+            "cueing: 'classical:' names no preset "
+            "(presets: hexapod-typical, paper-000, tuned-electric-6dof, tuned-hydraulic-6dof)",
+        ),
         ("no-such-file.toml", "cueing: no such file 'no-such-file.toml'"),
     ],
 )

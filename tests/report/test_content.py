@@ -29,8 +29,10 @@ def test_the_built_in_kinds_are_registered_by_their_producers():
     where = {name: kind.load.__module__ for name, kind in RUN_KINDS.items()}
     assert where == {
         "cue": "motionbase.cueing.report_content",
+        "cueing-comparison": "motionbase.experiments.cueing_comparison_report",
         "hydraulic-robustness": "motionbase.experiments.hydraulic_robustness_report",
         "rotary-rig": "motionbase.experiments.rotary_rig_report",
+        "tune": "motionbase.experiments.tune_report",
         "drive": "motionbase.live.drive_report",
     }
 
