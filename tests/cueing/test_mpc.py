@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motionbase.cueing import mpc, perception
+from motionbase.cueing import mpc, mpc_qp, perception
 from motionbase.cueing.washout import simulator_cue
 from motionbase.errors import ConfigError
 from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
@@ -164,7 +164,7 @@ def test_streaming_equals_batch_in_causal_mode(model: mpc.MPCCueing, reproducibl
         got, want = np.array([getattr(o, name) for o in streamed]), getattr(batch, name)
         if reproducible:
             assert np.array_equal(got, want), name
-        else:  # OSQP's in-place update leaves history-dependent round-off (see mpc._Problem.solve)
+        else:  # OSQP's in-place update leaves history-dependent round-off (see mpc_qp.MPCProblem.solve)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-7, err_msg=name)
     assert np.array_equal(state.counters, final.counters)
 
@@ -224,13 +224,13 @@ def test_integrated_cost_equals_quadrature(model: mpc.MPCCueing) -> None:
     """Van Loan's block integral, halved and doubled, against a fine trapezoidal quadrature of e^{Āᵀt} Q e^{Āt}."""
     from scipy.linalg import expm
 
-    A, B, E, H, G, F = mpc._continuous(model)
+    A, B, E, H, G, F = mpc_qp.prediction_model(model)
     HGF = np.hstack([H, G, F])
     Qc = HGF.T @ np.diag(model.weights.force_error + model.weights.rate_error) @ HGF
     Bu = np.hstack([B, E])
     n, m = A.shape[0], Bu.shape[1]
     for h in (0.02, 0.3):  # 0.3 s: e^{200 h} = 1e26 without the halving
-        W = mpc._integrated_cost(A, Bu, Qc, h)
+        W = mpc_qp.integrated_cost(A, Bu, Qc, h)
         Abar = np.zeros((n + m, n + m))
         Abar[:n, :n], Abar[:n, n:] = A, Bu
         t = np.linspace(0.0, h, 6001)
@@ -252,7 +252,7 @@ def test_terminal_cost_is_the_bellman_fixed_point(model: mpc.MPCCueing) -> None:
     pr = model.problem(DT)
     assert pr.terminal is not None
     P, Pi = pr.terminal
-    A, B, E, H, G, F = mpc._continuous(model, fastest=0.5 / (pr.every * DT))
+    A, B, E, H, G, F = mpc_qp.prediction_model(model, fastest=0.5 / (pr.every * DT))
     w = model.weights
     HGF = np.hstack([H, G, F])
     Qc = HGF.T @ np.diag(w.force_error + w.rate_error) @ HGF
@@ -260,8 +260,8 @@ def test_terminal_cost_is_the_bellman_fixed_point(model: mpc.MPCCueing) -> None:
     Qc[pr.ip : pr.ip + 6, pr.ip : pr.ip + 6] += np.diag(w.position)
     Qc[pr.iv : pr.iv + 6, pr.iv : pr.iv + 6] += np.diag(w.velocity)
     Qc[nz : nz + 6, nz : nz + 6] += np.diag(w.acceleration)
-    W = mpc._integrated_cost(A, np.hstack([B, E]), Qc, float(pr.h[-1]))
-    Ad, Bd, Ed = mpc._discretise(A, B, E, float(pr.h[-1]))
+    W = mpc_qp.integrated_cost(A, np.hstack([B, E]), Qc, float(pr.h[-1]))
+    Ad, Bd, Ed = mpc_qp.discretise(A, B, E, float(pr.h[-1]))
     rng = np.random.default_rng(3)
     r = rng.normal(size=6) * [1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
 
