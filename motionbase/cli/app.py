@@ -420,7 +420,9 @@ def cue_command(
     vehicle: Annotated[
         str,
         typer.Option(
-            "--vehicle", help="jsbsim:SCENARIO (b737-takeoff, b737-turns), jsbsim:scripts/X.xml, or a CSV/Parquet log."
+            "--vehicle",
+            help="jsbsim:SCENARIO (b737-takeoff, b737-turns, b737-landing, b737-pitch, b737-yaw), "
+            "jsbsim:scripts/X.xml, or a CSV/Parquet log.",
         ),
     ] = "jsbsim:b737-takeoff",
     rig: RigOption = "electric-6dof",
