@@ -65,7 +65,20 @@ def run_cue(vehicle: VehicleMotion, rig: StewartRig, cueing: Any, *, trim: bool 
     """
     vehicle = resample_uniform(vehicle)  # logs may be jittered; the filters need one sample interval
     cueing = algorithm.for_rig(cueing, rig)  # an algorithm that uses the rig's limits gets this rig's
-    platform = algorithm.run(cueing, vehicle, trim=trim)
+    return cue_run_from_platform(vehicle, rig, cueing, algorithm.run(cueing, vehicle, trim=trim))
+
+
+def cue_run_from_platform(vehicle: VehicleMotion, rig: StewartRig, cueing: Any, platform: PlatformMotion) -> CueRun:
+    """The rest of :func:`run_cue` once ``cueing`` has moved the platform: IK, the cue at the head, the limits.
+
+    For a caller that runs the algorithm itself (the cueing comparison times it apart); ``vehicle`` is
+    the uniformly sampled motion the algorithm ran on.
+
+    Raises
+    ------
+    DataError
+        The cueing produced a non-finite pose.
+    """
     actuators = actuator_motion(rig, platform)
     if not np.all(np.isfinite(actuators.lengths)):
         raise DataError("the washout produced a non-finite platform pose; check the vehicle motion for spikes")

@@ -44,19 +44,15 @@ import pandas as pd
 
 from motionbase.cueing import algorithm
 from motionbase.cueing.perception import AXES, DEFAULT_MODEL, perceive, rest_output, vestibular_model
-from motionbase.cueing.pipeline import CueRun, cue_summary
-from motionbase.cueing.washout import simulator_cue
-from motionbase.errors import ConfigError, DataError
+from motionbase.cueing.pipeline import CueRun, cue_run_from_platform, cue_summary
+from motionbase.errors import ConfigError
 from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_atomic, write_json
 from motionbase.motion import VehicleMotion, resample_uniform
-from motionbase.platform.kinematics import actuator_motion
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
-from motionbase.platform.workspace import check_limits
 from motionbase.report import figures
 from motionbase.vehicle.jsbsim_flight import SCENARIOS as BUILT_IN_SCENARIOS
 from motionbase.vehicle.jsbsim_flight import list_scenarios, load_scenario
-from motionbase.vehicle.reference_point import at_reference_point
 
 __all__ = [
     "ALGORITHMS",
@@ -230,7 +226,8 @@ class TimedRun:
 def timed_cue_run(vehicle: VehicleMotion, rig: StewartRig, model: Any) -> TimedRun:
     """:func:`motionbase.cueing.pipeline.run_cue` (trimmed), with the cueing algorithm's run timed apart.
 
-    The same steps as ``run_cue`` (a test checks the two agree), so that the time measured is the
+    The same steps as ``run_cue`` (its second half is ``cue_run_from_platform``; a test checks the two
+    agree), so that the time measured is the
     algorithm's alone, not that of the inverse kinematics and the limit check.  The algorithm first
     runs over the first :data:`WARM_UP_SAMPLES` samples, untimed, so that loading compiled kernels
     and building a solver (once per model and sample interval) are not counted as steps.
@@ -246,16 +243,9 @@ def timed_cue_run(vehicle: VehicleMotion, rig: StewartRig, model: Any) -> TimedR
     start = time.perf_counter()
     platform, state = algorithm.run(model, vehicle, trim=True, return_state=True)
     wall = time.perf_counter() - start
-    actuators = actuator_motion(rig, platform)
-    if not np.all(np.isfinite(actuators.lengths)):
-        raise DataError("the washout produced a non-finite platform pose; check the vehicle motion for spikes")
-    cue = at_reference_point(simulator_cue(platform), rig.reference_point)
-    violations = check_limits(rig, actuators.lengths, actuators.velocities, actuators.accelerations, vehicle.t)
     fallbacks = getattr(state, "failures", None)
     return TimedRun(
-        CueRun(vehicle, platform, actuators, cue, violations, rig, model),
-        wall,
-        None if fallbacks is None else int(fallbacks),
+        cue_run_from_platform(vehicle, rig, model, platform), wall, None if fallbacks is None else int(fallbacks)
     )
 
 

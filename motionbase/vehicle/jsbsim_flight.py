@@ -249,13 +249,7 @@ def _start_b737_takeoff(fdm: jsbsim.FGFDMExec) -> Pilot:
 
 
 def _start_b737_turns(fdm: jsbsim.FGFDMExec) -> Pilot:
-    _load(fdm, "737")
-    fdm["ic/lat-geod-deg"], fdm["ic/long-gc-deg"] = 47.0, -122.0
-    fdm["ic/h-sl-ft"], fdm["ic/vc-kts"], fdm["ic/psi-true-deg"], fdm["ic/gamma-deg"] = 10000.0, 250.0, 0.0, 0.0
-    fdm.run_ic()
-    fdm["propulsion/set-running"] = -1
-    fdm["gear/gear-cmd-norm"] = fdm["gear/gear-pos-norm"] = 0.0
-    _trim(fdm, 1)  # full trim in straight and level flight
+    _start_b737_cruise(fdm)  # full trim in straight and level flight
     pitch0, elevator0, h0 = fdm["attitude/theta-rad"], fdm["fcs/elevator-cmd-norm"], fdm["position/h-sl-ft"]
     bank_schedule = ((3.0, 0.0), (15.0, 30.0), (28.0, -30.0), (math.inf, 0.0))  # (until s, bank deg)
     rudder_schedule = ((32.0, 0.0), (34.0, 0.3), (36.0, -0.3), (math.inf, 0.0))  # (until s, command)
@@ -266,11 +260,11 @@ def _start_b737_turns(fdm: jsbsim.FGFDMExec) -> Pilot:
     cmd = {"aileron": 0.0, "rudder": 0.0}
 
     def slew(key: str, target: float, step: float) -> float:
-        cmd[key] += float(np.clip(target - cmd[key], -step, step))
+        cmd[key] = _slew(cmd[key], target, step)
         return cmd[key]
 
     def pilot(fdm: jsbsim.FGFDMExec, t: float) -> None:
-        bank = math.radians(next(b for until, b in bank_schedule if t < until))
+        bank = math.radians(_schedule(bank_schedule, t))
         phi = fdm["attitude/phi-rad"]
         fdm["fcs/aileron-cmd-norm"] = slew(
             "aileron", _pd(2.0, bank - phi, 1.0, fdm["velocities/p-rad_sec"]), aileron_slew
@@ -280,7 +274,7 @@ def _start_b737_turns(fdm: jsbsim.FGFDMExec) -> Pilot:
         q_turn = STANDARD_GRAVITY / (fdm["velocities/vt-fps"] * FT) * math.sin(phi) * math.tan(phi)
         elevator = elevator0 - 4.0 * (pitch - fdm["attitude/theta-rad"]) + 4.0 * (fdm["velocities/q-rad_sec"] - q_turn)
         fdm["fcs/elevator-cmd-norm"] = float(np.clip(elevator, -1.0, 1.0))
-        fdm["fcs/rudder-cmd-norm"] = slew("rudder", next(c for until, c in rudder_schedule if t < until), rudder_slew)
+        fdm["fcs/rudder-cmd-norm"] = slew("rudder", _schedule(rudder_schedule, t), rudder_slew)
 
     return pilot
 
