@@ -123,7 +123,6 @@ __all__ = [
 
 PRESET_FOLDER = "mpc"
 MODES = ("preview", "causal")
-DOF = ("x", "y", "z", "roll", "pitch", "yaw")
 
 # ----------------------------------------------------------------------------- description
 
@@ -440,8 +439,12 @@ def _advance(model: MPCCueing, pr: MPCProblem, s: MPCState, r: np.ndarray, refs:
     return np.concatenate([_pose(pr, s), s.translation[3:], R @ s.z[w], R @ s.accel[:3], R @ s.accel[3:]])
 
 
+#: Column ranges of :func:`_advance`'s output: pose, velocity, angular velocity, acceleration, angular acceleration.
+OUTPUT_SLICES = ((0, 6), (6, 9), (9, 12), (12, 15), (15, 18))
+
+
 def _sample(out: np.ndarray) -> PlatformSample:
-    return PlatformSample(out[:6].copy(), out[6:9].copy(), out[9:12].copy(), out[12:15].copy(), out[15:].copy())
+    return PlatformSample(*(out[a:b].copy() for a, b in OUTPUT_SLICES))
 
 
 # ----------------------------------------------------------------------------- public API
@@ -569,14 +572,13 @@ def run(
     t = motion.t
     n = len(t)
     out = np.empty((n, 18))
-    pose, vel, omega, acc, eps = (np.empty((n, k)) for k in (6, 3, 3, 3, 3))
     for k in range(n):
         refs = None
         if model.mode == "preview" and s.counters[0] % pr.every == 0:
             tq = np.minimum(t[k] + pr.mid, t[-1])
             refs = np.column_stack([np.interp(tq, t, cues[:, j]) for j in range(6)])
         out[k] = _advance(model, pr, s, cues[k], refs)
-        pose[k], vel[k], omega[k], acc[k], eps[k] = _sample(out[k])
+    pose, vel, omega, acc, eps = (out[:, a:b].copy() for a, b in OUTPUT_SLICES)
     platform = PlatformMotion(
         t=t, pose=pose, velocity=vel, angular_velocity=omega, acceleration=acc, angular_acceleration=eps
     )
