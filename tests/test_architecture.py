@@ -18,6 +18,7 @@ LAYERS = (
     ("platform", ("platform", "report.tables")),
     ("subsystems", ("vehicle", "cueing", "hydraulic", "rotary", "live")),
     ("descriptions", ("rigs",)),
+    ("studies", ("sweep",)),
     ("top", ("report", "experiments", "cli")),
 )
 
