@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydantic import model_validator
 
 from motionbase.presets.schema import NonNegativeFloat, Spec, Vector3
@@ -47,3 +48,18 @@ class RigidBody:
 def body_from_spec(spec: BodySpec) -> RigidBody:
     """The :class:`RigidBody` a validated ``[platform]``/``[payload]`` table describes."""
     return RigidBody(float(spec.mass), readonly(np.diag(spec.inertia)), readonly(spec.centre_of_mass))
+
+
+def cylinder_payload(
+    mass: float = 50.0, radius: float = 0.1, height: float = 0.2, base: ArrayLike = (0.0, 0.0, 0.0)
+) -> RigidBody:
+    """A solid upright cylinder standing on the platform at ``base`` ({P}, m): a payload.
+
+    The defaults are paper 002's case K: "a 50 kg cylinder was rigidly fixed to the moving
+    platform"; its size is not given — 0.1 m radius and 0.2 m height make it
+    steel.  Its centre of mass is ``height / 2`` above ``base`` (−z is up).
+    """
+    it = mass * (3 * radius**2 + height**2) / 12.0
+    ia = mass * radius**2 / 2.0
+    com = np.asarray(base, float) + np.array([0.0, 0.0, -height / 2.0])
+    return RigidBody(float(mass), np.diag([it, it, ia]), com)

@@ -54,9 +54,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from motionbase.body import RigidBody
+from motionbase.body import RigidBody, cylinder_payload
 from motionbase.errors import ConfigError
 from motionbase.experiments.robustness_study import (
     CONCLUSION_TEXT,
@@ -68,7 +67,7 @@ from motionbase.experiments.robustness_study import (
 )
 from motionbase.friction import FrictionParams
 from motionbase.hydraulic import plants
-from motionbase.hydraulic.closed_loop import DEFAULT_CONTROL_RATE_HZ, HydraulicRun, simulate
+from motionbase.hydraulic.closed_loop import DEFAULT_CONTROL_RATE_HZ, HydraulicRun, cartesian_errors, simulate
 from motionbase.hydraulic.controller import (
     ENLARGED_NATURAL_FREQUENCY,
     PAPER_NATURAL_FREQUENCY,
@@ -79,33 +78,13 @@ from motionbase.hydraulic.plants import Plant, PlantKind
 from motionbase.hydraulic.plants.mujoco_plant import PendulumPayload
 from motionbase.hydraulic.servovalve import ServovalveParams, force_map
 from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_atomic, write_text
-from motionbase.motion import PlatformMotion
 from motionbase.platform.kinematics import ActuatorMotion, actuator_motion
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig, with_payload
 from motionbase.report import figures
-from motionbase.rotations import euler_to_matrix
 
 RIG_PRESET = "hydraulic-6dof"
 PLANTS = tuple(k.value for k in PlantKind)
-
-# ----------------------------------------------------------------------------- payloads
-
-
-def cylinder_payload(
-    mass: float = 50.0, radius: float = 0.1, height: float = 0.2, base: ArrayLike = (0.0, 0.0, 0.0)
-) -> RigidBody:
-    """A solid upright cylinder standing on the platform at ``base`` ({P}, m).
-
-    Paper 002 case K: "a 50 kg cylinder was rigidly fixed to the moving
-    platform"; its size is not given — 0.1 m radius and 0.2 m height make it
-    steel.  Its centre of mass is ``height / 2`` above ``base`` (−z is up).
-    """
-    it = mass * (3 * radius**2 + height**2) / 12.0
-    ia = mass * radius**2 / 2.0
-    com = np.asarray(base, float) + np.array([0.0, 0.0, -height / 2.0])
-    return RigidBody(float(mass), np.diag([it, it, ia]), com)
-
 
 # ----------------------------------------------------------------------------- cases (Table 1)
 
@@ -304,22 +283,6 @@ def run_case(
         servovalve=servovalve,
         progress=progress,
     )
-
-
-def cartesian_errors(motion: PlatformMotion, run: HydraulicRun) -> dict:
-    """RMS platform errors against the desired motion: position (mm) and rotation angle (deg).
-
-    Paper 002 notes that in case J these, not the actuator errors, are the significant ones.
-    """
-    dp = run.poses[:, :3] - motion.pose[:, :3]
-    Rd = euler_to_matrix(motion.pose[:, 3:])
-    R = euler_to_matrix(run.poses[:, 3:])
-    cos = (np.einsum("nij,nij->n", Rd, R) - 1.0) / 2.0  # trace(Rdᵀ R) = Σ Rd ∘ R
-    angle = np.arccos(np.clip(cos, -1.0, 1.0))
-    return {
-        "cartesian_e_mm": float(np.sqrt(np.mean(np.sum(dp * dp, axis=1))) * 1e3),
-        "cartesian_e_deg": float(np.degrees(np.sqrt(np.mean(angle * angle)))),
-    }
 
 
 # ----------------------------------------------------------------------------- figures
@@ -569,10 +532,12 @@ __all__ = [
     "CASE_ERROR_COLUMNS",
     "CASE_NAMES",
     "CONCLUSION_TEXT",
+    "cylinder_payload",
     "DIFFERENCES_FROM_PAPER",
     "PLANTS",
     "RobustnessCase",
     "TrajectoryParams",
+    "cartesian_errors",
     "check_conclusions",
     "make_controller",
     "make_plant",

@@ -76,6 +76,7 @@ from motionbase.hydraulic.controller import ControllerModel, control_step_kernel
 from motionbase.hydraulic.controller import initial_state as controller_initial_state
 from motionbase.hydraulic.plants import Plant
 from motionbase.hydraulic.servovalve import ServovalveParams, piston_force_array
+from motionbase.motion import PlatformMotion
 from motionbase.platform.kinematics import (
     ActuatorMotion,
     forward_kinematics,
@@ -85,6 +86,7 @@ from motionbase.platform.kinematics import (
 )
 from motionbase.platform.rig import StewartRig
 from motionbase.platform.workspace import check_limits
+from motionbase.rotations import euler_to_matrix
 
 #: Default control rate, Hz.
 DEFAULT_CONTROL_RATE_HZ = 1000.0
@@ -265,6 +267,22 @@ def mean_error(error: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(e * e, axis=-1))))
 
 
+def cartesian_errors(motion: PlatformMotion, run: HydraulicRun) -> dict:
+    """RMS platform errors against the desired motion: position (mm) and rotation angle (deg).
+
+    Paper 002 notes that in case J these, not the actuator errors, are the significant ones.
+    """
+    dp = run.poses[:, :3] - motion.pose[:, :3]
+    Rd = euler_to_matrix(motion.pose[:, 3:])
+    R = euler_to_matrix(run.poses[:, 3:])
+    cos = (np.einsum("nij,nij->n", Rd, R) - 1.0) / 2.0  # trace(Rdᵀ R) = Σ Rd ∘ R
+    angle = np.arccos(np.clip(cos, -1.0, 1.0))
+    return {
+        "cartesian_e_mm": float(np.sqrt(np.mean(np.sum(dp * dp, axis=1))) * 1e3),
+        "cartesian_e_deg": float(np.degrees(np.sqrt(np.mean(angle * angle)))),
+    }
+
+
 # ----------------------------------------------------------------------------- the loop
 
 
@@ -275,6 +293,15 @@ def _control_period(t: np.ndarray) -> float:
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=1e-12):
         raise DataError("desired trajectory t must be uniformly sampled at the control rate")
     return dt
+
+
+def _length_noise(noise: np.ndarray | None, n: int) -> np.ndarray:
+    if noise is None:
+        return np.zeros((n, 6))
+    a = np.ascontiguousarray(noise, dtype=float)
+    if a.shape != (n, 6) or not np.all(np.isfinite(a)):
+        raise DataError(f"length_noise: must be ({n}, 6) finite values in m, got shape {a.shape}")
+    return a
 
 
 def consistent_initial_state(
@@ -295,6 +322,7 @@ def simulate(
     servovalve: ServovalveParams | None = None,
     initial_pose: np.ndarray | None = None,
     initial_twist: np.ndarray | None = None,
+    length_noise: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> HydraulicRun:
     """Run the closed loop of paper 002 Fig. 1 along a desired actuator trajectory.
@@ -309,6 +337,8 @@ def simulate(
     servovalve : the plant's valves; default the controller's.
     initial_pose, initial_twist : plant start; default the state of the plant's rig
         with the first desired lengths and velocities (zero initial error).
+    length_noise : (N, 6) sensor noise added to the lengths the controller measures, m; ``None``:
+        none.  The log keeps the true lengths (the errors of eq. 54 are the machine's, not the sensor's).
     progress : optional callable(fraction) called every ~1 % of the run.
 
     Returns
@@ -329,7 +359,8 @@ def simulate(
     valve = (servovalve if servovalve is not None else controller.servovalve).packed
     fp = None if plant_friction is None else plant_friction.packed
     args = controller.kernel_args
-    guess = controller_initial_state(controller, plant.lengths())
+    noise = _length_noise(length_noise, n)
+    guess = controller_initial_state(controller, plant.lengths() + noise[0])
 
     lengths, velocities, poses = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
     currents, commanded, hydraulic = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
@@ -341,10 +372,10 @@ def simulate(
     every = max(1, n // 100)
     for k in range(n):
         L, v = plant.lengths(), plant.velocities()
-        inputs[0], inputs[1], inputs[2], inputs[3], inputs[4] = LD[k], LdD[k], LddD[k], L, v
+        inputs[0], inputs[1], inputs[2], inputs[3], inputs[4] = LD[k], LdD[k], LddD[k], L + noise[k], v
         status, iters[k] = control_step_kernel(*args, guess, inputs, out)
         if status != 0:
-            raise_for_status(controller, status, L, guess, f"t = {t[k]:.4f} s")
+            raise_for_status(controller, status, inputs[3], guess, f"t = {t[k]:.4f} s")
         piston_force_array(valve, out[0], v, force)
         if fp is not None:
             accel = LddD[k] if v_prev is None else (v - v_prev) / dt
@@ -385,6 +416,7 @@ def simulate(
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
     "HydraulicRun",
+    "cartesian_errors",
     "consistent_initial_state",
     "mean_error",
     "simulate",

@@ -25,12 +25,21 @@ import numpy as np
 from pydantic import Field
 
 from motionbase.body import BodySpec, RigidBody, readonly
+from motionbase.errors import ConfigError
 from motionbase.presets.schema import NonNegativeFloat, PositiveFloat, Spec, Vector3
 
 Joints = Annotated[list[Vector3], Field(min_length=6, max_length=6)]
 PerActuator = Union[PositiveFloat, Annotated[list[PositiveFloat], Field(min_length=6, max_length=6)]]
 
-__all__ = ["ActuatorLimits", "RigidBody", "StewartRig", "StewartSpec", "paper000_joints", "with_payload"]
+__all__ = [
+    "ActuatorLimits",
+    "RigidBody",
+    "StewartRig",
+    "StewartSpec",
+    "paper000_joints",
+    "with_joints_moved",
+    "with_payload",
+]
 
 
 # ----------------------------------------------------------------------------- file schema
@@ -159,6 +168,26 @@ class StewartRig:
             piston_com_offset=self.piston_com_offset,
         )
 
+
+def with_joints_moved(rig: StewartRig, base_offsets: np.ndarray, platform_offsets: np.ndarray) -> StewartRig:
+    """The same rig with each joint centre moved: base joints by ``base_offsets`` (6, 3) in {B},
+    platform joints by ``platform_offsets`` (6, 3) in {P}, m (a machine built off its drawing).
+
+    Raises
+    ------
+    ConfigError
+        An offset array is not (6, 3) of finite numbers.
+    """
+    moved = {}
+    for name, joints, offsets in (
+        ("base_offsets", rig.base_joints, base_offsets),
+        ("platform_offsets", rig.platform_joints, platform_offsets),
+    ):
+        d = np.asarray(offsets, dtype=float)
+        if d.shape != (6, 3) or not np.all(np.isfinite(d)):
+            raise ConfigError(f"{name}: must be (6, 3) finite offsets in m, got shape {d.shape}")
+        moved[name] = readonly(joints + d)
+    return dataclasses.replace(rig, base_joints=moved["base_offsets"], platform_joints=moved["platform_offsets"])
 
 def with_payload(rig: StewartRig, payload: RigidBody) -> StewartRig:
     """The same rig carrying ``payload`` rigidly (``rig.payload`` replaced)."""
