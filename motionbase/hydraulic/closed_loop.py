@@ -58,6 +58,17 @@ start of the period, as in time-stepping stick-slip schemes:
 ``A, b`` is asked for only when some actuator is within reach of zero velocity
 (``|l̇| <= v_0 + 2 Δt |l̈|``, with ``l̈`` from the last period's velocity
 change), since it costs seven MuJoCo evaluations.
+
+Two engines, one loop
+---------------------
+With the analytic plant the whole tick runs in one compiled kernel
+(:func:`closed_loop_kernel`): the controller's :func:`~motionbase.hydraulic.controller.control_step_kernel`,
+the valve's :func:`~motionbase.hydraulic.servovalve.piston_force_array`, the friction above and the
+plant's :func:`~motionbase.hydraulic.plants.analytic.step_kernel` and
+:func:`~motionbase.hydraulic.plants.analytic.measure_kernel`, the same kernels the Python loop calls one
+by one through the :class:`~motionbase.hydraulic.plants.Plant` protocol.  The Python loop
+(``engine="python"``) is the reference: it drives any plant (MuJoCo too), and a test checks that
+both engines give the same trajectory.  ``benchmarks/closed_loop.py`` measures the two.
 """
 
 from __future__ import annotations
@@ -70,11 +81,18 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from motionbase.errors import DataError
+from motionbase.errors import ConfigError, DataError, SingularityError
 from motionbase.friction import FS, V0, FrictionParams, friction_array, friction_kernel
 from motionbase.hydraulic.controller import ControllerModel, control_step_kernel, raise_for_status
 from motionbase.hydraulic.controller import initial_state as controller_initial_state
 from motionbase.hydraulic.plants import Plant
+from motionbase.hydraulic.plants.analytic import (
+    AnalyticPlant,
+    measure_kernel,
+    response_kernel,
+    step_kernel,
+    substep_count,
+)
 from motionbase.hydraulic.servovalve import ServovalveParams, piston_force_array
 from motionbase.motion import PlatformMotion
 from motionbase.platform.kinematics import (
@@ -283,6 +301,119 @@ def cartesian_errors(motion: PlatformMotion, run: HydraulicRun) -> dict:
     }
 
 
+# ----------------------------------------------------------------------------- the compiled tick
+
+#: What :func:`closed_loop_kernel` stopped on.
+LOOP_DONE, LOOP_CONTROLLER_FAILED, LOOP_PLANT_SINGULAR = 0, 1, 2
+
+#: Mass-matrix pivot ratio below which the analytic plant is singular (as the plant's own check).
+_PLANT_SINGULAR = 1e-12
+
+
+@njit(cache=True)
+def closed_loop_kernel(
+    ctrl: tuple,
+    dyn: tuple,
+    valve: np.ndarray,
+    fp: np.ndarray,
+    with_friction: bool,
+    desired: np.ndarray,
+    noise: np.ndarray,
+    dt: float,
+    substeps: int,
+    k_start: int,
+    k_end: int,
+    state: np.ndarray,
+    guess: np.ndarray,
+    v_prev: np.ndarray,
+    log: np.ndarray,
+    held: np.ndarray,
+    iters: np.ndarray,
+) -> tuple[int, int, int]:
+    """Ticks ``k_start … k_end − 1`` of the closed loop on the analytic plant, compiled.
+
+    The same steps as :func:`simulate`'s Python loop (module docstring), the same kernels.
+
+    Parameters
+    ----------
+    ctrl : :attr:`ControllerModel.kernel_args`.
+    dyn : the plant's ``AnalyticModel.dynamics.kernel_args``.
+    valve : (7,) the plant's :attr:`ServovalveParams.packed`.
+    fp : (5,) the plant's :attr:`FrictionParams.packed` (ignored unless ``with_friction``).
+    desired : (N, 3, 6) rows ``L_D, L̇_D, L̈_D`` per tick.
+    noise : (N, 6) added to the lengths the controller measures, m.
+    dt, substeps : control period, s, and RK4 steps per period.
+    state : (12,) plant state ``[pose, twist]``, advanced in place.
+    guess : (6,) the controller's forward-kinematics warm start, updated in place.
+    v_prev : (6,) the last tick's measured velocities (read from ``k_start > 0``), updated in place.
+    log : (N, 8, 6) receives per tick the rows lengths, velocities, pose, currents, ``P^H_D``,
+        ``P^H``, ``P^F`` (see :class:`HydraulicRun`).
+    held : (N, 6) int, receives 1 where friction held the actuator.
+    iters : (N,) receives the controller's Newton iterations.
+
+    Returns
+    -------
+    (stop, tick, status)
+        ``stop`` :data:`LOOP_DONE`, :data:`LOOP_CONTROLLER_FAILED` (``status`` the controller's) or
+        :data:`LOOP_PLANT_SINGULAR`; ``tick`` the tick it stopped at.
+    """
+    code, base, plat, neutral = dyn[0], dyn[1], dyn[2], dyn[3]
+    L = np.empty(6)
+    v = np.empty(6)
+    inputs = np.empty((5, 6))
+    out = np.empty((7, 6))
+    force = np.empty(6)
+    pf = np.zeros(6)
+    net = np.empty(6)
+    hold = np.zeros(6, dtype=np.int64)
+    A = np.empty((6, 6))
+    b = np.empty(6)
+    zero = np.zeros(6)
+    nxt = np.empty(12)
+    measure_kernel(code, base, plat, neutral, state, L, v)
+    for k in range(k_start, k_end):
+        for j in range(6):
+            inputs[0, j] = desired[k, 0, j]
+            inputs[1, j] = desired[k, 1, j]
+            inputs[2, j] = desired[k, 2, j]
+            inputs[3, j] = L[j] + noise[k, j]
+            inputs[4, j] = v[j]
+        status, iters[k] = control_step_kernel(*ctrl, guess, inputs, out)
+        if status != 0:
+            return LOOP_CONTROLLER_FAILED, k, status
+        piston_force_array(valve, out[0], v, force)
+        if with_friction:
+            near_zero = False
+            for j in range(6):
+                accel = desired[k, 2, j] if k == 0 else (v[j] - v_prev[j]) / dt
+                if abs(v[j]) <= fp[V0] + 2.0 * dt * abs(accel):
+                    near_zero = True
+            if near_zero:
+                if not response_kernel(*dyn, state, A, b) > _PLANT_SINGULAR:
+                    return LOOP_PLANT_SINGULAR, k, 0
+                stick_slip_friction_kernel(fp, force, v, A, b, dt, pf, hold)
+                for j in range(6):
+                    held[k, j] = hold[j]
+            else:  # every actuator slides: eq. 39's first branch
+                friction_array(fp, v, zero, pf)
+        for j in range(6):
+            log[k, 0, j] = L[j]
+            log[k, 1, j] = v[j]
+            log[k, 2, j] = state[j]
+            log[k, 3, j] = out[0, j]
+            log[k, 4, j] = out[1, j]
+            log[k, 5, j] = force[j]
+            log[k, 6, j] = pf[j]
+            net[j] = force[j] - pf[j] if with_friction else force[j]
+            v_prev[j] = v[j]
+        if not step_kernel(*dyn, state, net, dt, substeps, nxt) > _PLANT_SINGULAR:
+            return LOOP_PLANT_SINGULAR, k, 0
+        for i in range(12):
+            state[i] = nxt[i]
+        measure_kernel(code, base, plat, neutral, state, L, v)
+    return LOOP_DONE, k_end, 0
+
+
 # ----------------------------------------------------------------------------- the loop
 
 
@@ -313,55 +444,15 @@ def consistent_initial_state(
     return pose, twist
 
 
-def simulate(
-    controller: ControllerModel,
-    plant: Plant,
-    desired: ActuatorMotion,
-    *,
-    plant_friction: FrictionParams | None = None,
-    servovalve: ServovalveParams | None = None,
-    initial_pose: np.ndarray | None = None,
-    initial_twist: np.ndarray | None = None,
-    length_noise: np.ndarray | None = None,
-    progress: Callable[[float], None] | None = None,
-) -> HydraulicRun:
-    """Run the closed loop of paper 002 Fig. 1 along a desired actuator trajectory.
+#: The loop's engines (:func:`simulate`).
+ENGINES = ("auto", "compiled", "python")
 
-    Parameters
-    ----------
-    controller : the controller and its own model of the machine.
-    plant : an analytic or MuJoCo plant (reset here).
-    desired : ``L_D, L̇_D, L̈_D`` sampled uniformly at the control rate
-        (:func:`motionbase.platform.kinematics.actuator_motion` of the platform trajectory).
-    plant_friction : the plant's actuator friction (eq. 39 with stiction); ``None``: none.
-    servovalve : the plant's valves; default the controller's.
-    initial_pose, initial_twist : plant start; default the state of the plant's rig
-        with the first desired lengths and velocities (zero initial error).
-    length_noise : (N, 6) sensor noise added to the lengths the controller measures, m; ``None``:
-        none.  The log keeps the true lengths (the errors of eq. 54 are the machine's, not the sensor's).
-    progress : optional callable(fraction) called every ~1 % of the run.
 
-    Returns
-    -------
-    HydraulicRun
-    """
-    t = np.asarray(desired.t, dtype=float)
-    dt = _control_period(t)
+def _python_ticks(controller, plant, desired, valve, fp, noise, guess, dt, t, progress):
+    """The reference loop: one tick at a time through the :class:`Plant` protocol."""
     n = t.shape[0]
-    LD = np.ascontiguousarray(desired.lengths, dtype=float)
-    LdD = np.ascontiguousarray(desired.velocities, dtype=float)
-    LddD = np.ascontiguousarray(desired.accelerations, dtype=float)
-    if initial_pose is None:
-        p0, w0 = consistent_initial_state(plant.rig, LD[0], LdD[0])
-        initial_pose = p0
-        initial_twist = w0 if initial_twist is None else initial_twist
-    plant.reset(initial_pose, initial_twist)
-    valve = (servovalve if servovalve is not None else controller.servovalve).packed
-    fp = None if plant_friction is None else plant_friction.packed
+    LD, LdD, LddD = desired
     args = controller.kernel_args
-    noise = _length_noise(length_noise, n)
-    guess = controller_initial_state(controller, plant.lengths() + noise[0])
-
     lengths, velocities, poses = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
     currents, commanded, hydraulic = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
     friction, held = np.zeros((n, 6)), np.zeros((n, 6), dtype=bool)
@@ -394,6 +485,106 @@ def simulate(
             progress(k / n)
     if progress is not None:
         progress(1.0)
+    return lengths, velocities, poses, currents, commanded, hydraulic, friction, held, iters
+
+
+def _compiled_ticks(controller, plant, desired, valve, fp, noise, guess, dt, progress):
+    """The loop in :func:`closed_loop_kernel`, in ~1 % chunks when ``progress`` is given."""
+    LD, LdD, LddD = desired
+    n = LD.shape[0]
+    stacked = np.ascontiguousarray(np.stack([LD, LdD, LddD], axis=1))
+    log, held, iters = np.zeros((n, 8, 6)), np.zeros((n, 6), dtype=np.int64), np.zeros(n, dtype=np.int64)
+    state, v_prev = plant.state, np.zeros(6)
+    dyn = plant.model.dynamics.kernel_args
+    substeps = substep_count(plant.model, dt)
+    with_friction = fp is not None
+    fp_arr = np.array(fp if with_friction else np.zeros(5), dtype=float)
+    chunk = n if progress is None else max(1, n // 100)
+    for k0 in range(0, n, chunk):
+        stop, k, status = closed_loop_kernel(
+            controller.kernel_args, dyn, valve, fp_arr, with_friction, stacked, noise, dt, substeps,
+            k0, min(n, k0 + chunk), state, guess, v_prev, log, held, iters,
+        )  # fmt: skip
+        if stop == LOOP_CONTROLLER_FAILED:
+            raise_for_status(controller, status, _measured(plant, state) + noise[k], guess, f"t = {k * dt:.4f} s")
+        if stop == LOOP_PLANT_SINGULAR:
+            raise SingularityError("analytic plant: the mass matrix became singular (pivot ratio below 1e-12)")
+        if progress is not None:
+            progress(min(n, k0 + chunk) / n)
+    plant.load_state(state, n * dt)
+    return log, held.astype(bool), iters
+
+
+def _measured(plant: AnalyticPlant, state: np.ndarray) -> np.ndarray:
+    """The plant's actuator lengths at ``state``."""
+    plant.load_state(state, plant.time)
+    return plant.lengths()
+
+
+def simulate(
+    controller: ControllerModel,
+    plant: Plant,
+    desired: ActuatorMotion,
+    *,
+    plant_friction: FrictionParams | None = None,
+    servovalve: ServovalveParams | None = None,
+    initial_pose: np.ndarray | None = None,
+    initial_twist: np.ndarray | None = None,
+    length_noise: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+    engine: str = "auto",
+) -> HydraulicRun:
+    """Run the closed loop of paper 002 Fig. 1 along a desired actuator trajectory.
+
+    Parameters
+    ----------
+    controller : the controller and its own model of the machine.
+    plant : an analytic or MuJoCo plant (reset here).
+    desired : ``L_D, L̇_D, L̈_D`` sampled uniformly at the control rate
+        (:func:`motionbase.platform.kinematics.actuator_motion` of the platform trajectory).
+    plant_friction : the plant's actuator friction (eq. 39 with stiction); ``None``: none.
+    servovalve : the plant's valves; default the controller's.
+    initial_pose, initial_twist : plant start; default the state of the plant's rig
+        with the first desired lengths and velocities (zero initial error).
+    length_noise : (N, 6) sensor noise added to the lengths the controller measures, m; ``None``:
+        none.  The log keeps the true lengths (the errors of eq. 54 are the machine's, not the sensor's).
+    progress : optional callable(fraction) called every ~1 % of the run.
+    engine : ``"compiled"`` (:func:`closed_loop_kernel`, analytic plant only), ``"python"`` (the
+        reference loop, any plant) or ``"auto"`` (compiled where it can be).
+
+    Returns
+    -------
+    HydraulicRun
+    """
+    t = np.asarray(desired.t, dtype=float)
+    dt = _control_period(t)
+    n = t.shape[0]
+    LD = np.ascontiguousarray(desired.lengths, dtype=float)
+    LdD = np.ascontiguousarray(desired.velocities, dtype=float)
+    LddD = np.ascontiguousarray(desired.accelerations, dtype=float)
+    if initial_pose is None:
+        p0, w0 = consistent_initial_state(plant.rig, LD[0], LdD[0])
+        initial_pose = p0
+        initial_twist = w0 if initial_twist is None else initial_twist
+    plant.reset(initial_pose, initial_twist)
+    valve = (servovalve if servovalve is not None else controller.servovalve).packed
+    fp = None if plant_friction is None else plant_friction.packed
+    noise = _length_noise(length_noise, n)
+    guess = controller_initial_state(controller, plant.lengths() + noise[0])
+
+    if engine not in ENGINES:
+        raise ConfigError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
+    compiled = isinstance(plant, AnalyticPlant) and engine != "python"
+    if engine == "compiled" and not compiled:
+        raise ConfigError("engine: the compiled loop needs the analytic plant")
+    if compiled:
+        log, held, iters = _compiled_ticks(controller, plant, (LD, LdD, LddD), valve, fp, noise, guess, dt, progress)
+        lengths, velocities, poses = log[:, 0], log[:, 1], log[:, 2]
+        currents, commanded, hydraulic, friction = log[:, 3], log[:, 4], log[:, 5], log[:, 6]
+    else:
+        lengths, velocities, poses, currents, commanded, hydraulic, friction, held, iters = _python_ticks(
+            controller, plant, (LD, LdD, LddD), valve, fp, noise, guess, dt, t, progress
+        )
     violations = check_limits(plant.rig, lengths, velocities, t=t)
     return HydraulicRun(
         t,
@@ -415,8 +606,13 @@ def simulate(
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
+    "ENGINES",
+    "LOOP_CONTROLLER_FAILED",
+    "LOOP_DONE",
+    "LOOP_PLANT_SINGULAR",
     "HydraulicRun",
     "cartesian_errors",
+    "closed_loop_kernel",
     "consistent_initial_state",
     "mean_error",
     "simulate",

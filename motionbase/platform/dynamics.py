@@ -58,9 +58,19 @@ cylinder's centre of mass from the base joint and ``e_p`` the piston's from
 the platform joint; ``I_c``, ``I_p`` are transverse moments about each body's own
 centre of mass (:func:`leg_mass_properties`).
 
-The same wrench is affine in ``[a; ε]``, so the analytic plant's forward
-dynamics (``motionbase.hydraulic.plants.analytic``) builds its mass matrix and bias from
-this one implementation.
+The same wrench is affine in the twist rate, ``W = M(q) [a; ε] + b(q, ẋ)``: the analytic
+plant's forward dynamics (``motionbase.hydraulic.plants.analytic``) takes the bias ``b`` from
+this kernel at ``[a; ε] = 0`` and the mass matrix from :func:`mass_matrix_kernel`, the
+acceleration-linear part of the same equations written out.  With all velocities zero the
+equations above reduce to ``F = m (a + ε × c)``, ``M = I ε + c × F`` and, for each leg,
+``ü = (I − u uᵀ) a_B / l`` ⟂ u, ``N_A = K u × ü`` with ``K = m_c e_c² + m_p (l − e_p)² + I_c + I_p``,
+so ``h = H a_B`` with ``H = m_p u uᵀ + (K / l²)(I − u uᵀ)`` and ``a_B = a − [s]× ε``::
+
+    M = [[m 1,      −m [c]×          ],      + Σ_j [[1   ], H_j [1, −[s_j]×]]
+         [m [c]×,   I − m [c]× [c]×  ]]            [[s_j]×]
+
+(a test checks it against this kernel's columns at unit accelerations, the unit-vector method
+of M. W. Walker and D. E. Orin, *J. Dyn. Sys. Meas. Control* 104, 1982).
 
 Paper 002's mass correction (cases F-M) enlarges the platform mass by the sum of
 the six piston-side masses, placed at the platform's centre of mass; the inertia
@@ -429,6 +439,70 @@ def required_wrench_kernel(
 
 
 @njit(cache=True)
+def mass_matrix_kernel(
+    body: np.ndarray,
+    legs: np.ndarray,
+    R: np.ndarray,
+    arms: np.ndarray,
+    units: np.ndarray,
+    lengths: np.ndarray,
+    M: np.ndarray,
+) -> None:
+    """Scalar kernel: the mass matrix ``M(q)`` (6, 6) of :func:`required_wrench_kernel`,
+    ``W = M [a; ε] + b`` (module docstring), about the {P} origin in {B}, into ``M``."""
+    m = body[0]
+    c0 = R[0, 0] * body[1] + R[0, 1] * body[2] + R[0, 2] * body[3]
+    c1 = R[1, 0] * body[1] + R[1, 1] * body[2] + R[1, 2] * body[3]
+    c2 = R[2, 0] * body[1] + R[2, 1] * body[2] + R[2, 2] * body[3]
+    cc = c0 * c0 + c1 * c1 + c2 * c2
+    c = (c0, c1, c2)
+    for i in range(6):
+        for k in range(6):
+            M[i, k] = 0.0
+    for i in range(3):
+        M[i, i] = m
+        for k in range(3):
+            # I = R I1 Rᵀ;  I − m [c]×[c]× = I + m (|c|² 1 − c cᵀ)
+            Iik = 0.0
+            for a in range(3):
+                Iik += R[i, a] * (R[k, 0] * body[4 + 3 * a] + R[k, 1] * body[5 + 3 * a] + R[k, 2] * body[6 + 3 * a])
+            M[3 + i, 3 + k] = Iik - m * c[i] * c[k] + (m * cc if i == k else 0.0)
+    # m [c]× below the diagonal block, its transpose −m [c]× above
+    M[4, 0], M[5, 0] = m * c2, -m * c1
+    M[3, 1], M[5, 1] = -m * c2, m * c0
+    M[3, 2], M[4, 2] = m * c1, -m * c0
+    for i in range(3):
+        for k in range(3):
+            M[k, 3 + i] = M[3 + i, k]  # M is symmetric
+    mc, ec, Ic, mp, ep, Ip = legs[0], legs[1], legs[2], legs[3], legs[4], legs[5]
+    if mc == 0.0 and mp == 0.0 and Ic == 0.0 and Ip == 0.0:
+        return
+    H = np.empty((3, 3))
+    S = np.empty((3, 3))
+    SH = np.empty((3, 3))
+    for j in range(6):
+        length = lengths[j]
+        r = length - ep
+        k = (mc * ec * ec + mp * r * r + Ic + Ip) / (length * length)
+        for a in range(3):
+            for b in range(3):
+                H[a, b] = (mp - k) * units[j, a] * units[j, b] + (k if a == b else 0.0)
+        sx, sy, sz = arms[j, 0], arms[j, 1], arms[j, 2]
+        S[0, 0], S[0, 1], S[0, 2] = 0.0, -sz, sy
+        S[1, 0], S[1, 1], S[1, 2] = sz, 0.0, -sx
+        S[2, 0], S[2, 1], S[2, 2] = -sy, sx, 0.0
+        for a in range(3):
+            for b in range(3):
+                SH[a, b] = S[a, 0] * H[0, b] + S[a, 1] * H[1, b] + S[a, 2] * H[2, b]
+        for a in range(3):
+            for b in range(3):
+                M[a, b] += H[a, b]
+                M[3 + a, b] += SH[a, b]
+                M[a, 3 + b] += SH[b, a]  # −H [s]× = (SH)ᵀ (H symmetric, [s]×ᵀ = −[s]×)
+                M[3 + a, 3 + b] -= SH[a, 0] * S[0, b] + SH[a, 1] * S[1, b] + SH[a, 2] * S[2, b]
+
+
+@njit(cache=True)
 def jacobian_transpose_solve(arms: np.ndarray, units: np.ndarray, wrench: np.ndarray, out: np.ndarray) -> float:
     """Scalar kernel: solve ``Jᵀ P = wrench`` for the extension forces P (eq. 38, sign per
     the module docstring; J from :func:`motionbase.platform.kinematics.jacobian_rows_kernel`).
@@ -621,6 +695,7 @@ __all__ = [
     "inverse_dynamics_kernel",
     "jacobian_transpose_solve",
     "leg_mass_properties",
+    "mass_matrix_kernel",
     "platform_body",
     "platform_rates_kernel",
     "pose_geometry",

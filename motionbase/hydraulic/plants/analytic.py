@@ -13,10 +13,11 @@ its base joint and piston sliding in it — is affine in the twist rate::
 
 so the equations of motion ``M(q) ẍ = Jᵀ P − b(q, ẋ)`` (``Jᵀ P`` is the wrench
 of the extension forces, eq. 38) are assembled from that one kernel: ``b`` is
-``W`` at ``ẍ = 0``, column k of ``M`` is ``W`` at ``ẋ = 0``, ``ẍ = e_k`` with
-gravity off (the unit-vector method of M. W. Walker and D. E. Orin, "Efficient
-dynamic computer simulation of robotic mechanisms", *J. Dyn. Sys. Meas.
-Control* 104, 1982).  Orientation is integrated through the Euler rates
+``W`` at ``ẍ = 0``, ``M`` is its acceleration-linear part written out
+(:func:`motionbase.platform.dynamics.mass_matrix_kernel`; a test checks it against the
+unit-vector method of M. W. Walker and D. E. Orin, "Efficient dynamic computer simulation
+of robotic mechanisms", *J. Dyn. Sys. Meas. Control* 104, 1982: column k of ``M`` is ``W``
+at ``ẋ = 0``, ``ẍ = e_k`` with gravity off).  Orientation is integrated through the Euler rates
 ``φ̇ = E(φ)⁻¹ ω`` (paper 002 eq. 3), singular only at pitch ±90°.
 
 Approximations (the same ones the MuJoCo plant makes, so that the two agree):
@@ -50,6 +51,7 @@ from motionbase.platform.dynamics import (
     DEFAULT_LEG_RADIUS,
     DynamicsModel,
     dynamics_model,
+    mass_matrix_kernel,
     pose_geometry_arrays,
     required_wrench_kernel,
 )
@@ -156,18 +158,11 @@ def euler_rates_kernel(code: int, angles: np.ndarray, omega: np.ndarray, out: np
 
 @njit(cache=True)
 def _mass_and_bias(body, legs, gravity, R, arms, units, lengths, twist, M, bias) -> None:
-    """Mass matrix ``M`` (6, 6) and bias wrench ``b`` (6,) from the Newton-Euler kernel."""
-    zero3 = np.zeros(3)
-    zero6 = np.zeros(6)
-    e = np.zeros(6)
-    col = np.empty(6)
-    required_wrench_kernel(body, legs, gravity, R, arms, units, lengths, twist, zero6, bias)
-    for k in range(6):
-        e[k] = 1.0
-        required_wrench_kernel(body, legs, zero3, R, arms, units, lengths, zero6, e, col)
-        e[k] = 0.0
-        for i in range(6):
-            M[i, k] = col[i]
+    """Mass matrix ``M`` (6, 6) and bias wrench ``b`` (6,) of the Newton-Euler model:
+    ``b`` is the wrench kernel at zero twist rate, ``M`` its acceleration-linear part
+    (:func:`motionbase.platform.dynamics.mass_matrix_kernel`)."""
+    required_wrench_kernel(body, legs, gravity, R, arms, units, lengths, twist, np.zeros(6), bias)
+    mass_matrix_kernel(body, legs, R, arms, units, lengths, M)
 
 
 @njit(cache=True)
@@ -365,7 +360,8 @@ def _net(forces, friction) -> np.ndarray:
     return np.ascontiguousarray(P)
 
 
-def _substeps(model: AnalyticModel, dt: float) -> int:
+def substep_count(model: AnalyticModel, dt: float) -> int:
+    """RK4 steps per ``dt``: the fewest no longer than ``model.max_step``."""
     if not dt > 0:
         raise ConfigError(f"dt must be positive, got {dt!r}")
     return max(1, math.ceil(dt / model.max_step - 1e-9))
@@ -429,7 +425,7 @@ def step(
         np.ascontiguousarray(state, dtype=float),
         _net(forces, friction),
         float(dt),
-        _substeps(model, dt),
+        substep_count(model, dt),
         out,
     )
     _check(ratio)
@@ -450,7 +446,7 @@ def simulate(
         np.ascontiguousarray(state, dtype=float),
         np.ascontiguousarray(P),
         float(dt),
-        _substeps(model, dt),
+        substep_count(model, dt),
         states,
     )
     _check(ratio)
@@ -488,11 +484,17 @@ class AnalyticPlant:
 
     def step(self, forces: np.ndarray, dt: float, friction: np.ndarray | None = None) -> None:
         ratio = step_kernel(
-            *self._args, self._state, _net(forces, friction), float(dt), _substeps(self.model, dt), self._next
+            *self._args, self._state, _net(forces, friction), float(dt), substep_count(self.model, dt), self._next
         )
         _check(ratio)
         self._state, self._next = self._next, self._state
         self._time += dt
+        self._measure()
+
+    def load_state(self, state: np.ndarray, time: float) -> None:
+        """Continue from ``state`` ``[pose, twist]`` (12,) at ``time`` s (a compiled loop hands its state back)."""
+        self._state = np.array(state, dtype=float).reshape(12)
+        self._time = float(time)
         self._measure()
 
     def actuator_response(self) -> tuple[np.ndarray, np.ndarray]:
@@ -527,4 +529,5 @@ __all__ = [
     "simulate",
     "step",
     "step_kernel",
+    "substep_count",
 ]
