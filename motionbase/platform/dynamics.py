@@ -95,7 +95,13 @@ from numpy.typing import ArrayLike
 from motionbase.body import RigidBody
 from motionbase.errors import DataError
 from motionbase.motion import STANDARD_GRAVITY
-from motionbase.platform.kinematics import check_jacobian, forward_rates_kernel, ik_kernel, jacobian_rows_kernel, solve6
+from motionbase.platform.kinematics import (
+    check_jacobian,
+    forward_rates_kernel,
+    jacobian_rows_kernel,
+    pose_legs_kernel,
+    solve6,
+)
 from motionbase.platform.rig import StewartRig
 from motionbase.rotations import ROLL_PITCH_YAW, rotation_into, sequence_code
 
@@ -288,33 +294,20 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
-def pose_geometry_arrays(
-    code: int, base: np.ndarray, plat: np.ndarray, neutral: np.ndarray, pose: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Scalar kernel: ``(R, arms, units, lengths)`` of one pose, as new arrays: R, arms
-    s_j = R s_j⁽¹⁾, unit vectors u_j and lengths l_j (eqs. 6-8, through
-    :mod:`motionbase.platform.kinematics`' kernel)."""
-    R = np.empty((3, 3))
-    rotation_into(code, pose[3:], R)
-    position = np.empty((1, 3))
-    for i in range(3):
-        position[0, i] = neutral[i] + pose[i]
-    arms = np.empty((6, 3))
-    units = np.empty((6, 3))
-    lengths = np.empty(6)
-    ik_kernel(
-        position,
-        R.reshape((1, 3, 3)),
-        base,
-        plat,
-        arms.reshape((1, 6, 3)),
-        np.empty((1, 6, 3)),
-        lengths.reshape((1, 6)),
-        units.reshape((1, 6, 3)),
-        True,
+@njit(cache=True, inline="always")
+def _world_inertia_times(R, body, x0, x1, x2):
+    """``I x`` with ``I = R I⁽¹⁾ Rᵀ`` (eq. 35), as R (I⁽¹⁾ (Rᵀ x)): no matrix formed."""
+    y0 = R[0, 0] * x0 + R[1, 0] * x1 + R[2, 0] * x2
+    y1 = R[0, 1] * x0 + R[1, 1] * x1 + R[2, 1] * x2
+    y2 = R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2
+    z0 = body[4] * y0 + body[5] * y1 + body[6] * y2
+    z1 = body[7] * y0 + body[8] * y1 + body[9] * y2
+    z2 = body[10] * y0 + body[11] * y1 + body[12] * y2
+    return (
+        R[0, 0] * z0 + R[0, 1] * z1 + R[0, 2] * z2,
+        R[1, 0] * z0 + R[1, 1] * z1 + R[1, 2] * z2,
+        R[2, 0] * z0 + R[2, 1] * z1 + R[2, 2] * z2,
     )
-    return R, arms, units, lengths
 
 
 @njit(cache=True)
@@ -328,16 +321,38 @@ def pose_geometry(
     arms: np.ndarray,
     units: np.ndarray,
     lengths: np.ndarray,
-    dR: np.ndarray,
-    scratch: np.ndarray,
+    legs: np.ndarray,
 ) -> None:
-    """Scalar kernel: :func:`pose_geometry_arrays` into R (3, 3), arms (6, 3), units (6, 3)
-    and lengths (6,).  ``dR`` and ``scratch`` are not used (kept for existing callers)."""
-    R_, arms_, units_, lengths_ = pose_geometry_arrays(code, base, plat, neutral, pose)
-    R[:, :] = R_
-    arms[:, :] = arms_
-    units[:, :] = units_
-    lengths[:] = lengths_
+    """Scalar kernel: R (3, 3), arms s_j = R s_j⁽¹⁾ (6, 3), unit vectors u_j (6, 3), lengths l_j (6,)
+    and leg vectors (6, 3) of one pose, into the arrays given (eqs. 6-8, through
+    :func:`motionbase.platform.kinematics.pose_legs_kernel`; allocates nothing)."""
+    rotation_into(code, pose[3:], R)
+    pose_legs_kernel(
+        neutral[0] + pose[0],
+        neutral[1] + pose[1],
+        neutral[2] + pose[2],
+        R,
+        base,
+        plat,
+        arms,
+        legs,
+        lengths,
+        units,
+        True,
+    )
+
+
+@njit(cache=True)
+def pose_geometry_arrays(
+    code: int, base: np.ndarray, plat: np.ndarray, neutral: np.ndarray, pose: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scalar kernel: :func:`pose_geometry` as new arrays ``(R, arms, units, lengths)``."""
+    R = np.empty((3, 3))
+    arms = np.empty((6, 3))
+    units = np.empty((6, 3))
+    lengths = np.empty(6)
+    pose_geometry(code, base, plat, neutral, pose, R, arms, units, lengths, np.empty((6, 3)))
+    return R, arms, units, lengths
 
 
 @njit(cache=True)
@@ -359,39 +374,30 @@ def required_wrench_kernel(
     """
     m = body[0]
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
-    # c = R c1, I = R I1 Rᵀ (eq. 35)
-    c = np.empty(3)
-    for i in range(3):
-        c[i] = R[i, 0] * body[1] + R[i, 1] * body[2] + R[i, 2] * body[3]
-    RI = np.empty((3, 3))
-    for i in range(3):
-        for k in range(3):
-            RI[i, k] = R[i, 0] * body[4 + k] + R[i, 1] * body[7 + k] + R[i, 2] * body[10 + k]
-    I = np.empty((3, 3))
-    for i in range(3):
-        for k in range(3):
-            I[i, k] = RI[i, 0] * R[k, 0] + RI[i, 1] * R[k, 1] + RI[i, 2] * R[k, 2]
+    # c = R c1 (eq. 35); I = R I1 Rᵀ applied as R (I1 (Rᵀ x))
+    c0 = R[0, 0] * body[1] + R[0, 1] * body[2] + R[0, 2] * body[3]
+    c1 = R[1, 0] * body[1] + R[1, 1] * body[2] + R[1, 2] * body[3]
+    c2 = R[2, 0] * body[1] + R[2, 1] * body[2] + R[2, 2] * body[3]
     vx, vy, vz = twist[0], twist[1], twist[2]
     wx, wy, wz = twist[3], twist[4], twist[5]
     ax, ay, az = accel[0], accel[1], accel[2]
     ex, ey, ez = accel[3], accel[4], accel[5]
     # a_c = a + ε×c + ω×(ω×c); F = m (a_c − g)   (eq. 36 with gravity)
-    t0, t1, t2 = _cross(ex, ey, ez, c[0], c[1], c[2])
-    p0, p1, p2 = _cross(wx, wy, wz, c[0], c[1], c[2])
+    t0, t1, t2 = _cross(ex, ey, ez, c0, c1, c2)
+    p0, p1, p2 = _cross(wx, wy, wz, c0, c1, c2)
     q0, q1, q2 = _cross(wx, wy, wz, p0, p1, p2)
     Fx = m * (ax + t0 + q0 - gx)
     Fy = m * (ay + t1 + q1 - gy)
     Fz = m * (az + t2 + q2 - gz)
     # M = I ε + ω × I ω + c × F   (eq. 37, about the {P} origin)
-    Iw0 = I[0, 0] * wx + I[0, 1] * wy + I[0, 2] * wz
-    Iw1 = I[1, 0] * wx + I[1, 1] * wy + I[1, 2] * wz
-    Iw2 = I[2, 0] * wx + I[2, 1] * wy + I[2, 2] * wz
+    Iw0, Iw1, Iw2 = _world_inertia_times(R, body, wx, wy, wz)
+    Ie0, Ie1, Ie2 = _world_inertia_times(R, body, ex, ey, ez)
     g0, g1, g2 = _cross(wx, wy, wz, Iw0, Iw1, Iw2)
-    k0, k1, k2 = _cross(c[0], c[1], c[2], Fx, Fy, Fz)
+    k0, k1, k2 = _cross(c0, c1, c2, Fx, Fy, Fz)
     out[0], out[1], out[2] = Fx, Fy, Fz
-    out[3] = I[0, 0] * ex + I[0, 1] * ey + I[0, 2] * ez + g0 + k0
-    out[4] = I[1, 0] * ex + I[1, 1] * ey + I[1, 2] * ez + g1 + k1
-    out[5] = I[2, 0] * ex + I[2, 1] * ey + I[2, 2] * ez + g2 + k2
+    out[3] = Ie0 + g0 + k0
+    out[4] = Ie1 + g1 + k1
+    out[5] = Ie2 + g2 + k2
     mc, ec, Ic, mp, ep, Ip = legs[0], legs[1], legs[2], legs[3], legs[4], legs[5]
     if mc == 0.0 and mp == 0.0 and Ic == 0.0 and Ip == 0.0:
         return
@@ -477,29 +483,33 @@ def mass_matrix_kernel(
     mc, ec, Ic, mp, ep, Ip = legs[0], legs[1], legs[2], legs[3], legs[4], legs[5]
     if mc == 0.0 and mp == 0.0 and Ic == 0.0 and Ip == 0.0:
         return
-    H = np.empty((3, 3))
-    S = np.empty((3, 3))
-    SH = np.empty((3, 3))
     for j in range(6):
         length = lengths[j]
         r = length - ep
         k = (mc * ec * ec + mp * r * r + Ic + Ip) / (length * length)
+        w = mp - k
+        u = (units[j, 0], units[j, 1], units[j, 2])
+        sv = (arms[j, 0], arms[j, 1], arms[j, 2])
+        g = _cross(sv[0], sv[1], sv[2], u[0], u[1], u[2])
+        ss = sv[0] * sv[0] + sv[1] * sv[1] + sv[2] * sv[2]
+        # H = k 1 + w u uᵀ;  [s]× H = k [s]× + w g uᵀ;  −[s]× H [s]× = k (|s|² 1 − s sᵀ) + w g gᵀ  (g = s × u)
         for a in range(3):
             for b in range(3):
-                H[a, b] = (mp - k) * units[j, a] * units[j, b] + (k if a == b else 0.0)
-        sx, sy, sz = arms[j, 0], arms[j, 1], arms[j, 2]
-        S[0, 0], S[0, 1], S[0, 2] = 0.0, -sz, sy
-        S[1, 0], S[1, 1], S[1, 2] = sz, 0.0, -sx
-        S[2, 0], S[2, 1], S[2, 2] = -sy, sx, 0.0
+                diag = 1.0 if a == b else 0.0
+                M[a, b] += k * diag + w * u[a] * u[b]
+                M[3 + a, 3 + b] += k * (ss * diag - sv[a] * sv[b]) + w * g[a] * g[b]
         for a in range(3):
             for b in range(3):
-                SH[a, b] = S[a, 0] * H[0, b] + S[a, 1] * H[1, b] + S[a, 2] * H[2, b]
-        for a in range(3):
-            for b in range(3):
-                M[a, b] += H[a, b]
-                M[3 + a, b] += SH[a, b]
-                M[a, 3 + b] += SH[b, a]  # −H [s]× = (SH)ᵀ (H symmetric, [s]×ᵀ = −[s]×)
-                M[3 + a, 3 + b] -= SH[a, 0] * S[0, b] + SH[a, 1] * S[1, b] + SH[a, 2] * S[2, b]
+                M[3 + a, b] += w * g[a] * u[b]
+        M[3, 1] -= k * sv[2]
+        M[3, 2] += k * sv[1]
+        M[4, 0] += k * sv[2]
+        M[4, 2] -= k * sv[0]
+        M[5, 0] -= k * sv[1]
+        M[5, 1] += k * sv[0]
+    for a in range(3):
+        for b in range(3):
+            M[b, 3 + a] = M[3 + a, b]  # M is symmetric
 
 
 @njit(cache=True)

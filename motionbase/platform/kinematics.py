@@ -64,6 +64,40 @@ class InverseKinematics:
 
 
 @njit(cache=True)
+def pose_legs_kernel(
+    px: float,
+    py: float,
+    pz: float,
+    R: np.ndarray,
+    base: np.ndarray,
+    plat: np.ndarray,
+    arms: np.ndarray,
+    legs: np.ndarray,
+    lengths: np.ndarray,
+    units: np.ndarray,
+    full: bool,
+) -> None:
+    """Eqs. 6-8 of one pose (platform origin ``(px, py, pz)`` and ``R`` in {B}), allocating nothing.
+
+    Fills lengths (6,) and, with ``full``, arms s_j = R s_j⁽¹⁾, legs and units (6, 3) (otherwise
+    those may be dummies of any 2-D shape).
+    """
+    for j in range(6):
+        a0 = R[0, 0] * plat[j, 0] + R[0, 1] * plat[j, 1] + R[0, 2] * plat[j, 2]
+        a1 = R[1, 0] * plat[j, 0] + R[1, 1] * plat[j, 1] + R[1, 2] * plat[j, 2]
+        a2 = R[2, 0] * plat[j, 0] + R[2, 1] * plat[j, 1] + R[2, 2] * plat[j, 2]
+        v0 = px + a0 - base[j, 0]
+        v1 = py + a1 - base[j, 1]
+        v2 = pz + a2 - base[j, 2]
+        length = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        lengths[j] = length
+        if full:
+            arms[j, 0], arms[j, 1], arms[j, 2] = a0, a1, a2
+            legs[j, 0], legs[j, 1], legs[j, 2] = v0, v1, v2
+            units[j, 0], units[j, 1], units[j, 2] = v0 / length, v1 / length, v2 / length
+
+
+@njit(cache=True)
 def ik_kernel(
     position: np.ndarray,
     rotation: np.ndarray,
@@ -75,28 +109,23 @@ def ik_kernel(
     units: np.ndarray,
     full: bool,
 ) -> None:
-    """Eqs. 6-8 for every pose and leg, written out so one pass does it all.
+    """Eqs. 6-8 for every pose and leg (:func:`pose_legs_kernel` per pose).
 
     With ``full`` false only the lengths are stored (arms, legs, units may then
     be dummies of any shape): the cheap path for lengths-only callers.
     """
-    v = np.empty(3)
+    dummy = np.empty((1, 1))
     for n in range(position.shape[0]):
-        R = rotation[n]
-        for j in range(6):
-            sq = 0.0
-            for i in range(3):
-                a = R[i, 0] * plat[j, 0] + R[i, 1] * plat[j, 1] + R[i, 2] * plat[j, 2]
-                v[i] = position[n, i] + a - base[j, i]
-                sq += v[i] * v[i]
-                if full:
-                    arms[n, j, i] = a
-            length = np.sqrt(sq)
-            lengths[n, j] = length
-            if full:
-                for i in range(3):
-                    legs[n, j, i] = v[i]
-                    units[n, j, i] = v[i] / length
+        if full:
+            pose_legs_kernel(
+                position[n, 0], position[n, 1], position[n, 2], rotation[n], base, plat,
+                arms[n], legs[n], lengths[n], units[n], True,
+            )  # fmt: skip
+        else:
+            pose_legs_kernel(
+                position[n, 0], position[n, 1], position[n, 2], rotation[n], base, plat,
+                dummy, dummy, lengths[n], dummy, False,
+            )  # fmt: skip
 
 
 def inverse_kinematics_transform(rig: StewartRig, position: np.ndarray, rotation: np.ndarray) -> InverseKinematics:

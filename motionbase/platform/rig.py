@@ -189,6 +189,7 @@ def with_joints_moved(rig: StewartRig, base_offsets: np.ndarray, platform_offset
         moved[name] = readonly(joints + d)
     return dataclasses.replace(rig, base_joints=moved["base_offsets"], platform_joints=moved["platform_offsets"])
 
+
 def with_payload(rig: StewartRig, payload: RigidBody) -> StewartRig:
     """The same rig carrying ``payload`` rigidly (``rig.payload`` replaced)."""
     return dataclasses.replace(rig, payload=payload)

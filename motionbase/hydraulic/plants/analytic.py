@@ -52,6 +52,7 @@ from motionbase.platform.dynamics import (
     DynamicsModel,
     dynamics_model,
     mass_matrix_kernel,
+    pose_geometry,
     pose_geometry_arrays,
     required_wrench_kernel,
 )
@@ -124,15 +125,19 @@ class PlantOutput(NamedTuple):
 def euler_rates_kernel(code: int, angles: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
     """Scalar kernel: Euler rates ``φ̇ = E(φ)⁻¹ ω`` (3,) into ``out``, E the fixed-frame matrix of
     paper 002 eq. 3, any sequence (``code`` from :func:`motionbase.rotations.sequence_code`)."""
+    euler_rates_work(code, angles, omega, out, np.empty((4, 3, 3)))
+
+
+@njit(cache=True)
+def euler_rates_work(code: int, angles: np.ndarray, omega: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
+    """:func:`euler_rates_kernel` with its (4, 3, 3) work space given (allocates nothing)."""
     axes = AXES_CODE[code]
     idx = ANGLE_INDEX_CODE[code]
-    F0 = np.empty((3, 3))
-    F1 = np.empty((3, 3))
-    F01 = np.empty((3, 3))
+    F0, F1, F01, E = work[0], work[1], work[2], work[3]
     elementary_into(axes[0], angles[idx[0]], F0)
     elementary_into(axes[1], angles[idx[1]], F1)
     mm3(F0, F1, F01)
-    E = np.zeros((3, 3))
+    E[:, :] = 0.0
     E[axes[0], idx[0]] = 1.0
     for i in range(3):
         E[i, idx[1]] = F0[i, axes[1]]
@@ -142,7 +147,7 @@ def euler_rates_kernel(code: int, angles: np.ndarray, omega: np.ndarray, out: np
     c01 = E[1, 2] * E[2, 0] - E[1, 0] * E[2, 2]
     c02 = E[1, 0] * E[2, 1] - E[1, 1] * E[2, 0]
     det = E[0, 0] * c00 + E[0, 1] * c01 + E[0, 2] * c02
-    inv = np.empty((3, 3))
+    inv = F0  # F0 is no longer needed: reuse it for the adjugate
     inv[0, 0] = c00
     inv[1, 0] = c01
     inv[2, 0] = c02
@@ -165,6 +170,11 @@ def _mass_and_bias(body, legs, gravity, R, arms, units, lengths, twist, M, bias)
     mass_matrix_kernel(body, legs, R, arms, units, lengths, M)
 
 
+#: Length of the work space of :func:`forward_dynamics_work`: R, arms, units, lengths, leg
+#: vectors, M, J, bias, rhs, acceleration and the Euler-rate work space.
+FORWARD_DYNAMICS_WORK = 9 + 18 + 18 + 6 + 18 + 36 + 36 + 6 + 6 + 6 + 36
+
+
 @njit(cache=True)
 def forward_dynamics_kernel(
     code: int,
@@ -182,14 +192,40 @@ def forward_dynamics_kernel(
 
     Returns the pivot ratio of the mass-matrix solve (≈0 when singular).
     """
-    M = np.empty((6, 6))
-    J = np.empty((6, 6))
-    bias = np.empty(6)
-    rhs = np.empty(6)
-    acc = np.empty(6)
+    work = np.empty(FORWARD_DYNAMICS_WORK)
+    return forward_dynamics_work(code, base, plat, neutral, body, legs, gravity, state, net_forces, deriv, work)
+
+
+@njit(cache=True)
+def forward_dynamics_work(
+    code: int,
+    base: np.ndarray,
+    plat: np.ndarray,
+    neutral: np.ndarray,
+    body: np.ndarray,
+    legs: np.ndarray,
+    gravity: np.ndarray,
+    state: np.ndarray,
+    net_forces: np.ndarray,
+    deriv: np.ndarray,
+    work: np.ndarray,
+) -> float:
+    """:func:`forward_dynamics_kernel` in a given work space (:data:`FORWARD_DYNAMICS_WORK`
+    floats), allocating nothing: what the RK4 step calls four times per step."""
+    R = work[0:9].reshape((3, 3))
+    arms = work[9:27].reshape((6, 3))
+    units = work[27:45].reshape((6, 3))
+    lengths = work[45:51]
+    leg_vectors = work[51:69].reshape((6, 3))
+    M = work[69:105].reshape((6, 6))
+    J = work[105:141].reshape((6, 6))
+    bias = work[141:147]
+    rhs = work[147:153]
+    acc = work[153:159]
+    euler = work[159:195].reshape((4, 3, 3))
     pose = state[:6]
     twist = state[6:]
-    R, arms, units, lengths = pose_geometry_arrays(code, base, plat, neutral, pose)
+    pose_geometry(code, base, plat, neutral, pose, R, arms, units, lengths, leg_vectors)
     _mass_and_bias(body, legs, gravity, R, arms, units, lengths, twist, M, bias)
     # rhs = Jᵀ P − b (eq. 38, extension forces positive)
     jacobian_rows_kernel(arms, units, J)
@@ -200,7 +236,7 @@ def forward_dynamics_kernel(
         rhs[i] = f
     ratio = solve6(M, rhs, acc)
     deriv[0], deriv[1], deriv[2] = twist[0], twist[1], twist[2]
-    euler_rates_kernel(code, pose[3:], twist[3:], deriv[3:6])
+    euler_rates_work(code, pose[3:], twist[3:], deriv[3:6], euler)
     for i in range(6):
         deriv[6 + i] = acc[i]
     return ratio
@@ -227,23 +263,30 @@ def step_kernel(
     """
     h = dt / substeps
     y = state.copy()
-    k1 = np.empty(12)
-    k2 = np.empty(12)
-    k3 = np.empty(12)
-    k4 = np.empty(12)
+    k = np.empty((4, 12))
+    k1, k2, k3, k4 = k[0], k[1], k[2], k[3]
     tmp = np.empty(12)
+    work = np.empty(FORWARD_DYNAMICS_WORK)
     worst = 1.0
     for _ in range(substeps):
-        worst = min(worst, forward_dynamics_kernel(code, base, plat, neutral, body, legs, gravity, y, net_forces, k1))
+        worst = min(
+            worst, forward_dynamics_work(code, base, plat, neutral, body, legs, gravity, y, net_forces, k1, work)
+        )
         for i in range(12):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        worst = min(worst, forward_dynamics_kernel(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k2))
+        worst = min(
+            worst, forward_dynamics_work(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k2, work)
+        )
         for i in range(12):
             tmp[i] = y[i] + 0.5 * h * k2[i]
-        worst = min(worst, forward_dynamics_kernel(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k3))
+        worst = min(
+            worst, forward_dynamics_work(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k3, work)
+        )
         for i in range(12):
             tmp[i] = y[i] + h * k3[i]
-        worst = min(worst, forward_dynamics_kernel(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k4))
+        worst = min(
+            worst, forward_dynamics_work(code, base, plat, neutral, body, legs, gravity, tmp, net_forces, k4, work)
+        )
         for i in range(12):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(12):
@@ -521,7 +564,10 @@ __all__ = [
     "analytic_model",
     "euler_rates_kernel",
     "forward_dynamics",
+    "FORWARD_DYNAMICS_WORK",
     "forward_dynamics_kernel",
+    "forward_dynamics_work",
+    "euler_rates_work",
     "initial_state",
     "measure",
     "measure_kernel",
