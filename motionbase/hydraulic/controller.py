@@ -80,7 +80,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from motionbase.errors import ConfigError, SingularityError
+from motionbase.errors import ConfigError, MotionbaseError, SingularityError
 from motionbase.friction import FS, FrictionParams, friction_kernel, smooth_friction_kernel
 from motionbase.hydraulic.servovalve import ServovalveParams, current_for_force_kernel
 from motionbase.platform.dynamics import DynamicsModel, actuator_inverse_dynamics_kernel, dynamics_model
@@ -382,8 +382,11 @@ def raise_for_status(
     """Raise the error a failed :func:`control_step_kernel` status stands for (``where`` prefixes it)."""
     if status == _STATUS_SINGULAR:
         raise SingularityError(f"{where}: the controller's Jacobian is singular at the measured lengths")
-    # Re-run the public solver for its error message (it raises the matching error).
-    forward_kinematics(model.rig, lengths, guess, check_limits=False, tol=model.fk_tol, max_iter=model.fk_max_iter)
+    # Re-run the public solver for its error message (it raises the matching error), prefixed with `where`.
+    try:
+        forward_kinematics(model.rig, lengths, guess, check_limits=False, tol=model.fk_tol, max_iter=model.fk_max_iter)
+    except MotionbaseError as err:
+        raise type(err)(f"{where}: {err}") from None
     raise SingularityError(f"{where}: forward kinematics failed (status {status})")  # pragma: no cover
 
 

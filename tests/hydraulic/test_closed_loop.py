@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from motionbase.errors import DataError
+from motionbase.errors import ConfigError, DataError, MotionbaseError
 from motionbase.friction import FrictionParams
 from motionbase.hydraulic import controller as mbc
 from motionbase.hydraulic.closed_loop import mean_error, simulate, stick_slip_friction
@@ -182,3 +182,89 @@ def test_desired_trajectory_must_be_uniform(hydraulic):
     bad = kin.ActuatorMotion(t, L, np.zeros((3, 6)), np.zeros((3, 6)))
     with pytest.raises(DataError, match="uniformly"):
         simulate(mbc.controller_model(hydraulic), AnalyticPlant(analytic_model(hydraulic)), bad)
+
+
+# ----------------------------------------------------------------------------- the compiled loop
+
+
+def _both_engines(rig, desired, controller, plant_model, **kwargs):
+    return [
+        simulate(controller, AnalyticPlant(plant_model), desired, engine=engine, **kwargs)
+        for engine in ("python", "compiled")
+    ]
+
+
+def _assert_same_run(reference, compiled):
+    for name in ("lengths", "velocities", "poses", "friction", "hydraulic_force", "commanded_force"):
+        np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=0, atol=1e-9, err_msg=name)
+    np.testing.assert_allclose(compiled.currents, reference.currents, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(compiled.held, reference.held)
+    np.testing.assert_array_equal(compiled.fk_iterations, reference.fk_iterations)
+
+
+def test_compiled_loop_follows_the_python_loop_through_stick_slip(hydraulic):
+    """Case D (plant friction, none in the controller): every tick's stick-slip resolution, valve and
+    RK4 step in the compiled kernel give the reference loop's trajectory to 1e-9 m."""
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(1.5))
+    fp = FrictionParams()
+    reference, compiled = _both_engines(
+        hydraulic, desired, mbc.controller_model(hydraulic), analytic_model(hydraulic), plant_friction=fp
+    )
+    assert reference.held.mean() > 0.02  # the stick branch really ran
+    _assert_same_run(reference, compiled)
+
+
+def test_compiled_loop_follows_the_python_loop_with_noise_and_a_different_valve(hydraulic):
+    """Corrected controller, plant with its own valve and a payload, noisy length sensor."""
+    from motionbase.body import cylinder_payload
+    from motionbase.platform.rig import with_payload
+
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(1.0))
+    fp = FrictionParams()
+    valve = ServovalveParams(k1=ServovalveParams().k1 * 0.95)
+    noise = 1e-5 * np.random.default_rng(3).standard_normal((desired.t.shape[0], 6))
+    controller = mbc.controller_model(hydraulic, friction=fp, mass_correction=True)
+    plant_model = analytic_model(with_payload(hydraulic, cylinder_payload(40.0)))
+    reference, compiled = _both_engines(
+        hydraulic, desired, controller, plant_model, plant_friction=fp, servovalve=valve, length_noise=noise
+    )
+    _assert_same_run(reference, compiled)
+    quiet = simulate(controller, AnalyticPlant(plant_model), desired, plant_friction=fp, servovalve=valve)
+    assert not np.array_equal(quiet.currents, compiled.currents)  # the noise reached the controller
+
+
+def test_compiled_loop_reports_progress_and_leaves_the_plant_at_the_end(hydraulic):
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(0.5))
+    plant = AnalyticPlant(analytic_model(hydraulic))
+    seen = []
+    run = simulate(mbc.controller_model(hydraulic), plant, desired, progress=seen.append, engine="compiled")
+    assert seen[-1] == 1.0 and len(seen) >= 50 and seen == sorted(seen)
+    assert plant.time == pytest.approx(0.5)
+    np.testing.assert_allclose(plant.pose(), run.poses[-1], atol=2e-3)  # one period on from the last logged pose
+
+
+def test_engine_choice_is_checked(hydraulic):
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(0.01))
+    controller = mbc.controller_model(hydraulic)
+    with pytest.raises(ConfigError, match="engine: must be one of"):
+        simulate(controller, AnalyticPlant(analytic_model(hydraulic)), desired, engine="fortran")
+    with pytest.raises(ConfigError, match="engine: the compiled loop needs the analytic plant"):
+        simulate(controller, MujocoPlant(mujoco_model(hydraulic)), desired, engine="compiled")
+    with pytest.raises(DataError, match="length_noise"):
+        simulate(controller, AnalyticPlant(analytic_model(hydraulic)), desired, length_noise=np.zeros((3, 6)))
+
+
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_a_controller_failure_is_the_same_error_in_both_engines(hydraulic, engine):
+    """Lengths no platform can have (a leg far past its stroke) stop forward kinematics: both engines say so."""
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(0.05))
+    noise = np.zeros((desired.t.shape[0], 6))
+    noise[20:, 0] = 5.0  # a 5 m error on leg 1's sensor from tick 20
+    with pytest.raises(MotionbaseError, match="t = 0.0200 s"):
+        simulate(
+            mbc.controller_model(hydraulic),
+            AnalyticPlant(analytic_model(hydraulic)),
+            desired,
+            length_noise=noise,
+            engine=engine,
+        )

@@ -207,3 +207,25 @@ def test_massless_inverse_dynamics_drives_mujoco_along_the_trajectory(hydraulic)
         plant.step(dyn.inverse_dynamics(model, pose, twist, rate)[0], dt)
         worst = max(worst, np.abs(plant.pose() - sinusoid((k + 1) * dt)[0]).max())
     assert worst < 5e-4  # m and rad, against amplitudes of 0.04-0.1
+
+
+@pytest.mark.parametrize("leg_masses", [False, True])
+def test_mass_matrix_is_the_wrench_kernels_acceleration_part(offset_rig, rng, leg_masses):
+    """mass_matrix_kernel against the unit-vector method (Walker & Orin 1982): column k is the
+    wrench at zero twist and gravity with twist rate e_k; and it is symmetric positive definite."""
+    model = dyn.dynamics_model(offset_rig, leg_masses=leg_masses)
+    code, base, plat, neutral, body, legs, _ = model.kernel_args
+    for _ in range(5):
+        pose = rng.normal(0.0, 0.03, 6)
+        R, arms, units, lengths = dyn.pose_geometry_arrays(code, base, plat, neutral, pose)
+        by_columns, column = np.empty((6, 6)), np.empty(6)
+        for k in range(6):
+            e = np.zeros(6)
+            e[k] = 1.0
+            dyn.required_wrench_kernel(body, legs, np.zeros(3), R, arms, units, lengths, np.zeros(6), e, column)
+            by_columns[:, k] = column
+        M = np.empty((6, 6))
+        dyn.mass_matrix_kernel(body, legs, R, arms, units, lengths, M)
+        np.testing.assert_allclose(M, by_columns, rtol=0, atol=1e-12 * np.abs(by_columns).max())
+        np.testing.assert_allclose(M, M.T, atol=1e-12 * np.abs(M).max())
+        assert np.linalg.eigvalsh(M).min() > 0
