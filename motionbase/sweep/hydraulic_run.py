@@ -81,6 +81,7 @@ class HydraulicSettings(Spec):
     plant: Literal["analytic", "mujoco"] = "analytic"
     duration_s: PositiveFloat = 6.0
     control_rate_hz: PositiveFloat = DEFAULT_CONTROL_RATE_HZ
+    engine: Literal["auto", "python"] = "auto"  # "python": the reference loop (for comparison; slower)
 
 
 _P = Parameter
@@ -211,6 +212,7 @@ def run_variant(settings: HydraulicSettings, values: dict[str, Value], seed: int
         plant_friction=plant_friction(values),
         servovalve=plant_servovalve(values),
         length_noise=noise,
+        engine=settings.engine,
     )
 
 
