@@ -132,7 +132,8 @@ def main() -> None:
         slow = loop_step_us(case, "python", min(seconds, 2.0), 3)
         verdict = "PASS" if fast <= STEP_FLOOR_US else "FAIL"
         print(
-            f"  {label:27s} {fast:7.2f} µs   {slow:8.2f} µs   {slow / fast:6.1f} x   floor <= {STEP_FLOOR_US:g} µs: {verdict}"
+            f"  {label:27s} {fast:7.2f} µs   {slow:8.2f} µs   {slow / fast:6.1f} x   "
+            f"floor <= {STEP_FLOOR_US:g} µs: {verdict}"
         )
 
     engines = ["auto"] + (["python"] if args.python else [])
