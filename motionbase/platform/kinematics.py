@@ -30,7 +30,14 @@ from numba import njit
 from motionbase.errors import ConvergenceError, DataError, SingularityError, UnreachableError
 from motionbase.motion import PlatformMotion
 from motionbase.platform.rig import StewartRig
-from motionbase.rotations import ROLL_PITCH_YAW, euler_to_matrix, rotation_and_partials, sequence_code, skew
+from motionbase.rotations import (
+    ROLL_PITCH_YAW,
+    euler_to_matrix,
+    rotation_and_partials,
+    rotation_into,
+    sequence_code,
+    skew,
+)
 
 
 def pose_to_transform(
@@ -459,6 +466,8 @@ def fk_newton(
     A = np.empty((6, 6))
     step = np.empty(6)
     scratch = np.empty((6, 3, 3))
+    rhs = np.empty(6)
+    base_q = np.empty(6)
     ratio = 1.0
     worst = _length_residuals(code, base, plat, neutral, q, target, R, dR, legs, phi, True, scratch)
     for it in range(max_iter + 1):
@@ -475,18 +484,18 @@ def fk_newton(
                 A[j, 3 + k] = 2.0 * acc
         if worst <= tol:
             # Converged; report how well-conditioned the solution is.
-            rhs = phi.copy()
+            rhs[:] = phi
             ratio = solve6(A, rhs, step)
             status = FK_OK if ratio > SINGULAR_PIVOT_RATIO else _FK_SINGULAR
             return q, it, status, worst, ratio
         if it == max_iter:
             break
-        rhs = phi.copy()
+        rhs[:] = phi
         ratio = solve6(A, rhs, step)
         if ratio <= 1e-12:
             return q, it, _FK_SINGULAR, worst, ratio
         # Eq. 28, with step halving if the residual grows (far from the solution).
-        base_q = q.copy()
+        base_q[:] = q
         lam = 1.0
         for _ in range(8):
             for k in range(6):
@@ -529,8 +538,7 @@ def fk_solve(
     # Reject the mirrored assembly: platform joints must stay above the base
     # plane (z < 0, z is down) and the platform must not be tilted past MAX_TILT.
     R = np.empty((3, 3))
-    dR = np.empty((3, 3, 3))
-    rotation_and_partials(code, q[3:], R, dR, False, np.empty((6, 3, 3)))
+    rotation_into(code, q[3:], R)
     if R[2, 2] < np.cos(MAX_TILT):
         return q, iters, _FK_MIRROR, residual, ratio, -1
     for j in range(6):
