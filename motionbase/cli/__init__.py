@@ -9,7 +9,8 @@ with exit code 2.
   and the core commands (``rig``, ``ik``, ``fk``, ``cue``, ``identify``, ``demo``,
   ``report``, ``drive``, ``stream``);
 * :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``;
-* :mod:`motionbase.cli.tune`: ``motionbase tune`` (a cueing algorithm's parameters searched for a rig).
+* :mod:`motionbase.cli.tune`: ``motionbase tune`` (a cueing algorithm's parameters searched for a rig);
+* :mod:`motionbase.cli.sweep`: ``motionbase sweep`` (a base run under parameter variations, on Dask).
 
 A new command lives in its own module here, registers on ``app`` (or a
 sub-app) from :mod:`motionbase.cli.app`, and is imported below.
@@ -17,6 +18,7 @@ sub-app) from :mod:`motionbase.cli.app`, and is imported below.
 
 from motionbase.cli import (
     experiments,  # noqa: F401  (registers its commands)
+    sweep,  # noqa: F401  (registers its command)
     tune,  # noqa: F401  (registers its command)
 )
 from motionbase.cli.app import FLAG_FOR_PARAMETER, app, flag_words, main

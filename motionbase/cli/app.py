@@ -63,6 +63,10 @@ FLAG_FOR_PARAMETER = {
     "evaluations": "--evaluations",
     "seed": "--seed",
     "workers": "--workers",
+    "scheduler": "--scheduler",
+    "variants": "--variants",
+    "tolerance_mm": "--tolerance-mm",
+    "controllers": "--controllers",
     "tuned_name": "--name",
     "margin": "--margin",
 }

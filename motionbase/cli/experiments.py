@@ -81,6 +81,94 @@ def hydraulic_robustness_command(
     )
 
 
+@experiment_app.command("hydraulic-montecarlo")
+@_user_errors
+def hydraulic_montecarlo_command(
+    out: Annotated[str, typer.Option("--out", help="Output directory (a rerun there reuses finished runs).")] = (
+        "hydraulic-montecarlo"
+    ),
+    variants: Annotated[
+        int, typer.Option("--variants", help="Monte-Carlo draws of the machine; each runs under every controller.")
+    ] = 200,
+    duration: Annotated[float, typer.Option("--duration", help="Seconds of each run along eq. 53.")] = 10.0,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the draws, joint errors and sensor noise.")] = 0,
+    plant: Annotated[
+        PlantKind, typer.Option("--plant", help="analytic (fast) or mujoco (multibody).")
+    ] = PlantKind.ANALYTIC,
+    controllers: Annotated[
+        str,
+        typer.Option(
+            "--controllers", help="Comma-separated Table 1 controllers to run every draw under (D: the reference)."
+        ),
+    ] = "F,D",
+    scheduler: Annotated[
+        Optional[str],
+        typer.Option("--scheduler", help="A running Dask scheduler, tcp://HOST:PORT (default: a local cluster)."),
+    ] = None,
+    workers: Annotated[
+        Optional[int], typer.Option("--workers", help="Worker processes of the local cluster (default: the CPUs).")
+    ] = None,
+    tolerance_mm: Annotated[
+        float, typer.Option("--tolerance-mm", help="The e_p tolerance, mm: the fraction of runs over it is reported.")
+    ] = 1.0,
+    no_report: NoReportOption = False,
+) -> None:
+    """Paper 002's error sources drawn together (issue 12): e_p, e_v percentiles per controller, the share over a
+    tolerance, which error matters most."""
+    from motionbase.experiments.hydraulic_montecarlo import run_hydraulic_montecarlo
+
+    plant = plant.value
+    _check_out_dir(out)
+    started = time.perf_counter()
+    with _Progress(f"hydraulic Monte-Carlo ({plant})") as bar:
+        summary = run_hydraulic_montecarlo(
+            out,
+            variants=variants,
+            duration_s=duration,
+            seed=seed,
+            plant=plant,
+            controllers=_names(controllers) or [],
+            scheduler=scheduler,
+            workers=workers,
+            tolerance_mm=tolerance_mm,
+            progress=bar.update,
+            report=not no_report,
+        )
+    tol = summary["tolerance_mm"]
+    table = Table(
+        "controller", "runs ok", "e_p p50/p90/p99 (mm)", "e_v p50/p90/p99 (mm/s)", f"> {tol:g} mm", "matters most"
+    )
+    for c in summary["controllers"]:
+        p = summary["percentiles"].get(c, {})
+        ep, ev = p.get("e_p_mm", {}), p.get("e_v_mm_s", {})
+        over = summary["fraction_over_tolerance"].get(c)
+        table.add_row(
+            c,
+            str(summary["runs"].get(c, {}).get("ok", 0)),
+            "/".join(_fmt_or_dash(ep.get(k), ".3g") for k in ("p50", "p90", "p99")),
+            "/".join(_fmt_or_dash(ev.get(k), ".3g") for k in ("p50", "p90", "p99")),
+            "–" if over is None else f"{100 * over:.0f} %",
+            str((summary["most_important"].get(c) or {}).get("e_p_mm") or "–"),
+        )
+    console.print(table)
+    ref = summary["reference_controller"]
+    for c, per in summary["paired"].items():
+        d = per.get("e_p_mm", {})
+        if d.get("p50") is not None:
+            console.print(
+                f"{ref} − {c}: e_p median {d['p50']:.3g} mm (p10 {_fmt_or_dash(d.get('p10'), '.3g')}, p90 "
+                f"{_fmt_or_dash(d.get('p90'), '.3g')}); {c} better on {100 * d['better_fraction']:.0f} % of draws",
+                highlight=False,
+            )
+    failed = summary.get("failed", 0)
+    console.print(
+        f"wrote {out}/variants.parquet, summary.json, figures{_and_report(no_report)} in "
+        f"{time.perf_counter() - started:.1f} s ({summary.get('computed', '?')} runs computed, "
+        f"{summary.get('reused', 0)} reused, {failed} failed)",
+        highlight=False,
+    )
+
+
 @experiment_app.command("rotary-rig")
 @_user_errors
 def rotary_rig_command(

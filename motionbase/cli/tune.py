@@ -21,6 +21,8 @@ from motionbase.cli.app import (
     console,
 )
 
+# The library names the scheduler's address `scheduler` (motionbase.sweep.cluster); the option is --scheduler.
+
 
 @app.command("tune")
 @_user_errors
@@ -51,7 +53,19 @@ def tune_command(
     ] = 2000,
     seed: Annotated[int, typer.Option("--seed", help="Optimiser seed (the result is the same for any --workers).")] = 0,
     workers: Annotated[
-        Optional[int], typer.Option("--workers", help="Parallel evaluations (default: the CPU count).")
+        Optional[int],
+        typer.Option(
+            "--workers",
+            help="Worker processes of the local Dask cluster that evaluates the candidates (default: the CPUs; "
+            "1: in this process, no cluster).",
+        ),
+    ] = None,
+    scheduler: Annotated[
+        Optional[str],
+        typer.Option(
+            "--scheduler",
+            help="Evaluate on a running Dask cluster: its scheduler's address, tcp://HOST:PORT (not with --workers).",
+        ),
     ] = None,
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Use only the first this many seconds of each flight.")
@@ -72,13 +86,13 @@ def tune_command(
     no_report: NoReportOption = False,
 ) -> None:
     """Tune a cueing algorithm to a rig: lowest mean cue score on the training flights, no actuator-limit
-    violation (scipy differential evolution, evaluations in parallel). Writes tuned.toml, summary.json,
-    history.csv, convergence.png and a report."""
+    violation (scipy differential evolution, each generation evaluated in parallel on a Dask cluster). Writes
+    tuned.toml, summary.json, history.csv, convergence.png and a report."""
     from motionbase.cueing.algorithm import load_cueing
     from motionbase.experiments.tune import DEFAULT_TRAINING, TUNED_FILE, check_tune_arguments, run_tune
 
     vehicles = list(vehicle) if vehicle else list(DEFAULT_TRAINING)
-    check_tune_arguments(vehicles, validate or [], evaluations, seed, workers, margin)
+    check_tune_arguments(vehicles, validate or [], evaluations, seed, workers, margin, scheduler)
     load_cueing(cueing)  # a bad --cueing fails before the directory is made
     _check_out_dir(out)
     started = time.perf_counter()
@@ -92,6 +106,7 @@ def tune_command(
             evaluations=evaluations,
             seed=seed,
             workers=workers,
+            scheduler=scheduler,
             duration_s=duration,
             sample_rate_hz=rate,
             tuned_name=name,
@@ -102,13 +117,24 @@ def tune_command(
     _print_tune_summary(summary, Path(out) / TUNED_FILE, time.perf_counter() - started, no_report)
 
 
+def _where(summary: dict) -> str:
+    """Where the candidates ran, in words."""
+    cluster = summary.get("cluster") or {}
+    n = summary["workers"]
+    if cluster.get("where") == "scheduler":
+        return f"{n} worker(s) of the Dask scheduler at {cluster['scheduler']}"
+    if cluster.get("where") == "local":
+        return f"a local Dask cluster of {n} worker(s)"
+    return "1 worker (in process)"
+
+
 def _print_tune_summary(summary: dict, tuned: Path, elapsed: float, no_report: bool) -> None:
     opt = summary["optimiser"]
     console.print(
         f"[bold]{summary['algorithm']}[/bold] cueing on [bold]{summary['rig']}[/bold], "
         f"from {summary['start']['cueing']}: "
         f"{opt['evaluations']} evaluations (budget {opt['evaluations_budget']}; population {opt['population']}, "
-        f"{opt['generations']} generations) on {summary['workers']} worker(s), seed {opt['seed']}",
+        f"{opt['generations']} generations) on {_where(summary)}, seed {opt['seed']}",
         highlight=False,
     )
     table = Table(Column("flight", overflow="fold"), "role", "score before", "score after", "violations before → after")

@@ -36,18 +36,19 @@ budget becomes a population and a number of generations (:func:`population_size`
 the first member of the initial population (the others a Latin hypercube), and since differential
 evolution only ever replaces a member by a better trial, the result is never worse than the start.
 
-Parallel evaluation: :func:`evaluation_map` runs :func:`evaluate_candidate` (a plain top-level
-function of one search vector) in a process pool whose workers receive the :class:`TuningProblem` (the
-flights' arrays, loaded once by the caller) through their initializer; with one worker it runs in
-process.  Any map-like callable (e.g. a Dask client's) can take the pool's place.
+Parallel evaluation: :func:`batch_evaluator` evaluates a generation through any map with the
+built-in ``map``'s signature, ``map_function(evaluate_candidate, problems, vectors)``, where
+:func:`evaluate_candidate` is a plain top-level function of the problem and one search vector and
+``problems`` repeats what stands for the :class:`TuningProblem` where the map runs: the problem itself
+in process (the built-in ``map``, the default), or a handle to a copy the workers already hold (a Dask
+future of the problem scattered to every worker once, as
+:func:`motionbase.experiments.tune.candidate_evaluator` does), so that the flights' arrays travel once,
+not with every task.  This module starts no processes: the cluster is the caller's.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -78,7 +79,9 @@ __all__ = [
     "MIN_POPULATION",
     "SPACES",
     "VIOLATION_PENALTY",
+    "BatchEvaluator",
     "Candidate",
+    "MapFunction",
     "Minimum",
     "Parameter",
     "ParameterSpace",
@@ -86,8 +89,8 @@ __all__ = [
     "TuningProblem",
     "classical_space",
     "evaluate",
+    "batch_evaluator",
     "evaluate_candidate",
-    "evaluation_map",
     "limit_excess",
     "minimise",
     "mpc_space",
@@ -278,49 +281,33 @@ class TuningProblem:
         return evaluate(model, self.rig, self.flights, self.margin)
 
 
-_WORKER_PROBLEM: list[TuningProblem] = []  # the problem of this worker process (set by its initializer)
+def evaluate_candidate(problem: TuningProblem, u: Sequence[float]) -> Candidate:
+    """:meth:`TuningProblem.candidate` as a top-level function, which a map can send to another process."""
+    return problem.candidate(u)
 
 
-def _init_worker(problem: TuningProblem) -> None:
-    _WORKER_PROBLEM[:] = [problem]
-
-
-def evaluate_candidate(u: Sequence[float]) -> Candidate:
-    """Evaluate a search vector in a worker process (the problem comes from the pool's initializer)."""
-    if not _WORKER_PROBLEM:
-        raise RuntimeError("evaluate_candidate: this process has no tuning problem (start it through evaluation_map)")
-    return _WORKER_PROBLEM[0].candidate(u)
-
-
-#: A map over search vectors: ``evaluate(list of vectors) -> list of Candidate``.
+#: A map over search vectors: ``evaluate(list of vectors) -> list of Candidate``, in the vectors' order.
 BatchEvaluator = Callable[[list[np.ndarray]], list[Candidate]]
+#: A map with the built-in ``map``'s signature: ``map_function(function, *iterables)`` -> the results in order.
+MapFunction = Callable[..., Iterable[Any]]
 
 
-@contextmanager
-def evaluation_map(problem: TuningProblem, workers: int = 1) -> Iterator[BatchEvaluator]:
-    """A batch evaluator of ``problem``: in process with one worker, else a process pool of ``workers``.
+def batch_evaluator(problem: Any, map_function: MapFunction = map) -> BatchEvaluator:
+    """A batch evaluator: ``map_function(evaluate_candidate, [problem] * n, vectors)``, as a list.
 
-    The workers get the problem (the flights' arrays) once, through the pool's initializer, and are
-    started with ``spawn`` (safe beside the threads of a progress display or a numerical library).
-
-    Raises
-    ------
-    ConfigError
-        ``workers`` is not a positive integer.
+    Parameters
+    ----------
+    problem : the :class:`TuningProblem`, or what stands for it where ``map_function`` runs its calls
+        (e.g. a Dask future of the problem scattered to the workers).
+    map_function : any map with the built-in ``map``'s signature that returns the results in order;
+        default the built-in ``map`` (in process); ``concurrent.futures`` executors' ``map`` fits too.
+        The result of a tuning run does not depend on it.
     """
-    if not (isinstance(workers, (int, np.integer)) and not isinstance(workers, bool) and workers >= 1):
-        raise ConfigError(f"workers: must be an integer ≥ 1, got {workers!r}")
-    if workers == 1:
-        yield lambda us: [problem.candidate(u) for u in us]
-        return
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(int(workers), mp_context=context, initializer=_init_worker, initargs=(problem,)) as pool:
 
-        def batch(us: list[np.ndarray]) -> list[Candidate]:
-            chunk = max(1, len(us) // (4 * int(workers)))
-            return list(pool.map(evaluate_candidate, us, chunksize=chunk))
+    def batch(us: list[np.ndarray]) -> list[Candidate]:
+        return list(map_function(evaluate_candidate, [problem] * len(us), list(us)))
 
-        yield batch
+    return batch
 
 
 # ----------------------------------------------------------------------------- the optimiser

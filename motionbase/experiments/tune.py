@@ -12,6 +12,15 @@ and validation flights (the cue score of a cue run's summary, :func:`motionbase.
 searches the algorithm's parameter space (:mod:`motionbase.cueing.tuning`) for the lowest mean training
 score without an actuator-limit violation, scores the result the same way, and writes the run.
 The report's content is :mod:`motionbase.experiments.tune_report` (run kind ``tune``).
+
+Where the candidates run (:func:`candidate_evaluator`): each differential-evolution generation is one
+``client.map`` over its search vectors on a Dask cluster (:func:`motionbase.sweep.cluster.open_client`:
+a local cluster of ``workers`` processes, or a running scheduler at ``scheduler``), the
+:class:`~motionbase.cueing.tuning.TuningProblem` (the flights' arrays) scattered to every worker once.
+With one local worker and no scheduler the candidates run in this process, without a cluster: starting
+one costs seconds and buys nothing for one worker.  The result is the same wherever they run (a
+generation's candidates are independent and gathered in order); ``summary.json`` records where
+(``"cluster"``).
 """
 
 from __future__ import annotations
@@ -19,10 +28,10 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import shlex
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -32,12 +41,13 @@ import numpy as np
 from motionbase.cueing import algorithm
 from motionbase.cueing.pipeline import cue_summary, run_cue
 from motionbase.cueing.tuning import (
+    BatchEvaluator,
     Candidate,
     Minimum,
     ParameterSpace,
     ScoredFlight,
     TuningProblem,
-    evaluation_map,
+    batch_evaluator,
     minimise,
     parameter_space,
     prepare_flight,
@@ -47,11 +57,13 @@ from motionbase.errors import ConfigError
 from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_json, write_text
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
+from motionbase.sweep.cluster import check_scheduler_address, default_workers, open_client
 from motionbase.vehicle import load_vehicle_motion
 
 __all__ = [
     "DEFAULT_TRAINING",
     "TUNED_FILE",
+    "candidate_evaluator",
     "check_tune_arguments",
     "convergence_figure",
     "run_tune",
@@ -84,14 +96,19 @@ def check_tune_arguments(
     seed: int,
     workers: int | None,
     margin: float = 0.0,
+    scheduler: str | None = None,
 ) -> int:
-    """Check the arguments of :func:`run_tune` that need no file; return the worker count.
+    """Check the arguments of :func:`run_tune` that need no file; return the local worker count.
+
+    The count is ``workers``, by default the CPUs this process may use
+    (:func:`~motionbase.sweep.cluster.default_workers`); 0 with a ``scheduler`` (its workers are its own).
 
     Raises
     ------
     ConfigError
         Naming the parameter: no training flight, a flight both trained and validated on, ``evaluations`` < 1,
-        a negative ``seed``, ``workers`` < 1, ``margin`` outside [0, 0.5).
+        a negative ``seed``, ``workers`` < 1, ``margin`` outside [0, 0.5), a ``scheduler`` that is no
+        address, or ``workers`` given with a ``scheduler``.
     """
     if not (isinstance(margin, (int, float)) and 0.0 <= margin < 0.5):
         raise ConfigError(f"margin: must be in [0, 0.5), got {margin!r}")
@@ -104,10 +121,53 @@ def check_tune_arguments(
         raise ConfigError(f"evaluations: must be ≥ 1, got {evaluations!r}")
     if not _is_int(seed) or seed < 0:
         raise ConfigError(f"seed: must be an integer ≥ 0, got {seed!r}")
-    count = (os.cpu_count() or 1) if workers is None else workers
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
+        if workers is not None:
+            raise ConfigError("workers: sizes the local cluster; a remote scheduler's workers are its own")
+        return 0
+    count = default_workers() if workers is None else workers
     if not _is_int(count) or count < 1:
         raise ConfigError(f"workers: must be ≥ 1, got {workers!r}")
     return int(count)
+
+
+@contextmanager
+def candidate_evaluator(
+    problem: TuningProblem, workers: int = 1, scheduler: str | None = None, *, timeout_s: float = 10.0
+) -> Iterator[tuple[BatchEvaluator, dict]]:
+    """Where the candidates of ``problem`` are evaluated: ``(batch evaluator, record of where)``.
+
+    With ``scheduler``: that Dask scheduler's workers; else with ``workers`` > 1 a local Dask cluster of
+    that many processes (:func:`~motionbase.sweep.cluster.open_client`); else this process, no cluster.
+    On a cluster the problem is scattered to every worker once and each batch is one ``client.map``
+    over the vectors, gathered in order.  The record: ``{"where": "in-process" | "local" | "scheduler",
+    "scheduler": address or None, "workers": count}``.
+
+    Raises
+    ------
+    ConfigError
+        A bad ``workers`` or ``scheduler``, no scheduler answering, or one with no worker within ``timeout_s``.
+    """
+    if scheduler is None and workers == 1:
+        yield batch_evaluator(problem), {"where": "in-process", "scheduler": None, "workers": 1}
+        return
+    with open_client(scheduler, None if scheduler is not None else workers, timeout_s=timeout_s) as client:
+        try:
+            client.wait_for_workers(1, timeout=timeout_s)
+        except TimeoutError:
+            raise ConfigError(f"scheduler: {scheduler} has no worker (waited {timeout_s:g} s)") from None
+        [remote] = client.scatter([problem], broadcast=True, hash=False)
+
+        def dask_map(function: Callable, *iterables: Sequence) -> list:
+            return client.gather(client.map(function, *iterables, pure=False))
+
+        where = {
+            "where": "local" if scheduler is None else "scheduler",
+            "scheduler": client.scheduler.address,
+            "workers": len(client.nthreads()),
+        }
+        yield batch_evaluator(remote, dask_map), where
 
 
 def _is_int(value: object) -> bool:
@@ -305,6 +365,7 @@ def run_tune(
     evaluations: int = 2000,
     seed: int = 0,
     workers: int | None = None,
+    scheduler: str | None = None,
     duration_s: float | None = None,
     sample_rate_hz: float = 100.0,
     tuned_name: str | None = None,
@@ -325,7 +386,10 @@ def run_tune(
     validate : flights scored before and after, not trained on.
     evaluations : the evaluation budget (≥ 1); whole generations of it are spent.
     seed : the optimiser's seed; the run is deterministic for a seed, whatever the worker count.
-    workers : parallel evaluations (processes); default the machine's CPU count.
+    workers : worker processes of the local Dask cluster that evaluates the candidates; default the CPUs
+        this process may use; 1 evaluates them in this process (:func:`candidate_evaluator`).
+    scheduler : the address of a running Dask scheduler (``tcp://HOST:PORT``) whose workers evaluate
+        the candidates instead; not with ``workers``.
     duration_s : shorten every flight to this many seconds.
     sample_rate_hz : sample rate of JSBSim flights.
     tuned_name : the tuned description's name; default ``tuned-<rig>``.
@@ -351,7 +415,7 @@ def run_tune(
     started = time.perf_counter()
     report_progress: Progress = progress or (lambda stage, fraction: None)
     vehicles, validate = list(vehicles), list(validate)
-    count = check_tune_arguments(vehicles, validate, evaluations, seed, workers, margin)
+    count = check_tune_arguments(vehicles, validate, evaluations, seed, workers, margin, scheduler)
     start = algorithm.load_cueing(cueing)
     algorithm_name = algorithm.algorithm_of(start).name
     space = parameter_space(algorithm_name)
@@ -378,7 +442,8 @@ def run_tune(
     problem = TuningProblem(algorithm_name, start, r, tuple(training), margin, None if clipped else tuple(u0))
     history: list[tuple[np.ndarray, Candidate]] = []
     t0 = time.perf_counter()
-    with evaluation_map(problem, count) as evaluate_batch:
+    with candidate_evaluator(problem, count, scheduler) as (evaluate_batch, cluster):
+        timings["cluster_start"] = round(time.perf_counter() - t0, 3)  # 0 in process; seconds for a local cluster
 
         def batch(us: list[np.ndarray]) -> list[float]:
             candidates = evaluate_batch(us)
@@ -467,7 +532,8 @@ def run_tune(
             "seed": seed,
             "message": minimum.message,
         },
-        "workers": count,
+        "workers": cluster["workers"],
+        "cluster": cluster,
         "duration_s": duration_s,
         "sample_rate_hz": sample_rate_hz,
         "figures": [CONVERGENCE_FIGURE],

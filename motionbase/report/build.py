@@ -55,6 +55,7 @@ from pathlib import Path
 # The producers of the built-in run kinds, imported for their registration (see the module docstring).
 import motionbase.cueing.report_content  # noqa: F401
 import motionbase.experiments.cueing_comparison_report  # noqa: F401
+import motionbase.experiments.hydraulic_montecarlo_report  # noqa: F401
 import motionbase.experiments.hydraulic_robustness_report  # noqa: F401
 import motionbase.experiments.rotary_rig_report  # noqa: F401
 import motionbase.experiments.tune_report  # noqa: F401

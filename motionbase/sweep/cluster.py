@@ -6,6 +6,7 @@ independent runs (``motionbase sweep``, ``experiment hydraulic-montecarlo``, ``t
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -76,14 +77,18 @@ def open_client(scheduler: str | None = None, workers: int | None = None, *, tim
             client.close()
         return
     n = default_workers() if workers is None else workers
-    with LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        env=dict(WORKER_ENV),
-    ) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,  # not "worker process still alive, killing" at every close
+            env=dict(WORKER_ENV),
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 

@@ -1,33 +1,46 @@
 """The registry of built-in run kinds a sweep can vary: the one place to add one.
 
 A kind's module defines its :class:`~motionbase.sweep.run_kind.RunKind` as a module constant and
-does not import this registry (that would be an import cycle); this module imports the kinds and
-lists them in :data:`RUN_KINDS`.  To add a kind: import its module below and add its constant to the
-tuple.
+does not import this registry (that would be an import cycle).  :func:`run_kind` imports a kind's
+module only when that kind is asked for: a hydraulic sweep does not pay for importing the cueing stack
+(seconds).  To add a kind: add its name to :data:`KIND_NAMES` and its import to :func:`run_kind`.
 """
 
 from __future__ import annotations
 
 from motionbase.errors import ConfigError
-from motionbase.sweep import hydraulic_run
 from motionbase.sweep.run_kind import RunKind
 
-#: Built-in run kinds by name.
-RUN_KINDS: dict[str, RunKind] = {kind.name: kind for kind in (hydraulic_run.HYDRAULIC,)}
+#: Names of the built-in run kinds.
+KIND_NAMES = ("cue", "hydraulic", "rotary")
 
 
 def run_kind(name: str) -> RunKind:
-    """The registered run kind ``name``.
+    """The built-in run kind ``name``.
 
     Raises
     ------
     ConfigError
         No run kind has that name.
     """
-    try:
-        return RUN_KINDS[name]
-    except KeyError:
-        raise ConfigError(f"kind: must be one of {', '.join(sorted(RUN_KINDS))}, got {name!r}") from None
+    if name == "hydraulic":
+        from motionbase.sweep.hydraulic_run import HYDRAULIC
+
+        return HYDRAULIC
+    if name == "cue":
+        from motionbase.sweep.cue_run import CUE
+
+        return CUE
+    if name == "rotary":
+        from motionbase.sweep.rotary_run import ROTARY
+
+        return ROTARY
+    raise ConfigError(f"kind: must be one of {', '.join(KIND_NAMES)}, got {name!r}")
 
 
-__all__ = ["RUN_KINDS", "run_kind"]
+def run_kinds() -> dict[str, RunKind]:
+    """Every built-in run kind by name (imports them all)."""
+    return {name: run_kind(name) for name in KIND_NAMES}
+
+
+__all__ = ["KIND_NAMES", "run_kind", "run_kinds"]

@@ -292,14 +292,14 @@ def test_a_short_real_tuning_run_lowers_the_training_score(electric):
     start = wo.load_washout("paper-000")
     problem = tuning.TuningProblem("classical", start, electric, flights)
     space = problem.space
-    with tuning.evaluation_map(problem, 1) as evaluate_batch:
-        m = tuning.minimise(
-            lambda us: [c.objective for c in evaluate_batch(us)],
-            space.search_bounds,
-            space.to_search(space.vector(start)),
-            30,
-            seed=0,
-        )
+    evaluate_batch = tuning.batch_evaluator(problem)
+    m = tuning.minimise(
+        lambda us: [c.objective for c in evaluate_batch(us)],
+        space.search_bounds,
+        space.to_search(space.vector(start)),
+        30,
+        seed=0,
+    )
     tuned = space.model(start, space.from_search(m.x))
     before = cue_summary(run_cue(flights[0].motion, electric, start))
     after = cue_summary(run_cue(flights[0].motion, electric, tuned))
@@ -308,14 +308,23 @@ def test_a_short_real_tuning_run_lowers_the_training_score(electric):
 
 
 @pytest.mark.slow
-def test_parallel_evaluation_equals_in_process(electric):
+def test_a_batch_is_evaluated_through_any_map_in_order(electric):
+    """The evaluator is the problem's own candidates whatever the map: the built-in one or a process pool's."""
+    from concurrent.futures import ProcessPoolExecutor
+
     flights = (tuning.prepare_flight("pulse", surge_pulse(duration=3.0)),)
     problem = tuning.TuningProblem("classical", wo.load_washout("paper-000"), electric, flights)
     space = problem.space
     rng = np.random.default_rng(7)
     us = [space.to_search(random_inside(space, rng)) for _ in range(4)]
-    with tuning.evaluation_map(problem, 1) as serial, tuning.evaluation_map(problem, 2) as pool:
-        assert serial(us) == pool(us)
-    with pytest.raises(ConfigError, match="workers: must be an integer ≥ 1"):
-        with tuning.evaluation_map(problem, 0):
-            pass
+    serial = tuning.batch_evaluator(problem)(us)
+    assert serial == [problem.candidate(u) for u in us]
+    seen = []
+
+    def recording_map(function, problems, vectors):
+        seen.append(len(vectors))
+        return [function(p, u) for p, u in zip(problems, vectors)]
+
+    assert tuning.batch_evaluator(problem, recording_map)(us) == serial and seen == [4]
+    with ProcessPoolExecutor(2) as pool:
+        assert tuning.batch_evaluator(problem, pool.map)(us) == serial

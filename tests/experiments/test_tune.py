@@ -68,6 +68,8 @@ def test_tune_writes_its_run(tuned_run):
     opt = summary["optimiser"]
     assert opt["evaluations_budget"] == 12 and opt["evaluations"] == 10  # two whole generations of 5
     assert opt["seed"] == 4 and summary["workers"] == 1
+    assert summary["cluster"] == {"where": "in-process", "scheduler": None, "workers": 1}
+    assert "1 worker (in process)" in stdout
     with open(out / "history.csv", newline="") as fh:
         history = list(csv.DictReader(fh))
     assert len(history) == opt["evaluations"]
@@ -130,11 +132,13 @@ def test_tuned_toml_is_a_cueing_for_motionbase_cue(tuned_run, tmp_path):
         ),
         (["--vehicle", "jsbsim:no-such-flight"], "error: --vehicle: jsbsim:no-such-flight: JSBSim script not found"),
         (["--rig", "no-such-rig"], "error: --rig"),
+        (["--scheduler", "localhost"], "error: --scheduler: must be an address like tcp://HOST:PORT, got 'localhost'"),
+        (["--scheduler", "tcp://127.0.0.1:8786", "--workers", "2"], "error: --workers: sizes the local cluster"),
     ],
 )
 def test_bad_input_is_one_error_line(args, pattern, tmp_path):
     out = tmp_path / "run"
-    extra = [] if "--workers" in args else ["--workers", "1"]
+    extra = [] if "--workers" in args or "--scheduler" in args else ["--workers", "1"]
     code, _, err = run("tune", *args, "--duration", "3", "--out", str(out), "--no-report", *extra)
     assert_one_line_error(code, err, pattern)
     assert not (out / "tuned.toml").exists()
@@ -150,6 +154,11 @@ def test_arguments_are_checked_in_the_library_words():
         check_tune_arguments([FLIGHT], [], 10, 0, 0)
     with pytest.raises(ConfigError, match="evaluations: must be ≥ 1"):
         run_tune("unused", evaluations=0)
+    assert check_tune_arguments([FLIGHT], [], 10, 0, None, scheduler="tcp://10.0.0.1:8786") == 0
+    with pytest.raises(ConfigError, match="scheduler: must be an address like tcp://HOST:PORT"):
+        check_tune_arguments([FLIGHT], [], 10, 0, None, scheduler="10.0.0.1")
+    with pytest.raises(ConfigError, match="workers: sizes the local cluster"):
+        check_tune_arguments([FLIGHT], [], 10, 0, 2, scheduler="tcp://10.0.0.1:8786")
 
 
 def test_the_command_line_reproduces_the_run():
@@ -163,13 +172,21 @@ def test_the_command_line_reproduces_the_run():
 
 @pytest.mark.slow
 def test_the_result_does_not_depend_on_the_worker_count(tmp_path):
+    """In process, on a local Dask cluster of 2 workers, and on a running cluster by its scheduler's address."""
+    from distributed import LocalCluster
+
     kwargs = dict(vehicles=[FLIGHT], duration_s=5.0, evaluations=10, seed=1, report=False)
     one = run_tune(tmp_path / "one", workers=1, **kwargs)
     two = run_tune(tmp_path / "two", workers=2, **kwargs)
+    assert two["cluster"]["where"] == "local" and two["workers"] == 2
     assert one["parameters"] == two["parameters"] and one["training"] == two["training"]
     assert (tmp_path / "one" / "tuned.toml").read_text().replace("one", "two") == (
         tmp_path / "two" / "tuned.toml"
     ).read_text()
+    with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None) as cluster:
+        remote = run_tune(tmp_path / "remote", scheduler=cluster.scheduler_address, **kwargs)
+    assert remote["cluster"] == {"where": "scheduler", "scheduler": cluster.scheduler_address, "workers": 1}
+    assert remote["parameters"] == one["parameters"] and remote["training"] == one["training"]
 
 
 def test_the_tuned_presets_are_listed_and_load():

@@ -31,6 +31,7 @@ def test_the_built_in_kinds_are_registered_by_their_producers():
         "cue": "motionbase.cueing.report_content",
         "cueing-comparison": "motionbase.experiments.cueing_comparison_report",
         "hydraulic-robustness": "motionbase.experiments.hydraulic_robustness_report",
+        "hydraulic-montecarlo": "motionbase.experiments.hydraulic_montecarlo_report",
         "rotary-rig": "motionbase.experiments.rotary_rig_report",
         "tune": "motionbase.experiments.tune_report",
         "drive": "motionbase.live.drive_report",
