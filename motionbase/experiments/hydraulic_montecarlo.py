@@ -171,10 +171,12 @@ SPREADS: dict[str, Spread] = {
     ),
     "valve_flow_gain_scale": Spread(
         "valve",
-        _normal(1.0, 0.05, 0.85, 1.15),
+        _normal(1.0, 0.02, 0.94, 1.06),
         "",
         1.0,
-        "Servovalve catalogues give the rated flow to ±10 %; read as ±2 sd, sd 5 %; truncated at ±3 sd.",
+        "The controller inverts each valve's force map, so a commissioned machine has each valve's flow "
+        "gain measured (a flow-curve test) rather than the catalogue's ±10 %; spool-edge wear and oil "
+        "temperature leave ≈±4 % (2 sd): sd 2 %, truncated at ±3 sd.",
     ),
     "supply_pressure_scale": Spread(
         "valve",

@@ -6,7 +6,8 @@ trajectory) one loop iteration is:
 1. **measure** the plant's actuator lengths ``L`` and extension rates ``L̇``;
 2. **control**: the invariant error dynamics controller
    (:mod:`motionbase.hydraulic.controller`, eqs. 51–52) turns ``L_D, L̇_D, L̈_D``
-   and ``L, L̇`` into six servovalve currents;
+   and ``L, L̇`` into six servovalve currents; its forward kinematics starts from its last
+   pose moved on by one period along its measured twist (:func:`warm_start_kernel`);
 3. **valve**: the plant's servovalves give the piston forces ``P^H(i, l̇)``
    (eqs. 40–45, :func:`motionbase.hydraulic.servovalve.piston_force_array`) at the plant's
    actuator velocities;
@@ -88,6 +89,7 @@ from motionbase.hydraulic.controller import initial_state as controller_initial_
 from motionbase.hydraulic.plants import Plant
 from motionbase.hydraulic.plants.analytic import (
     AnalyticPlant,
+    euler_rates_work,
     measure_kernel,
     response_kernel,
     step_kernel,
@@ -301,6 +303,24 @@ def cartesian_errors(motion: PlatformMotion, run: HydraulicRun) -> dict:
     }
 
 
+# ----------------------------------------------------------------------------- the controller's warm start
+
+
+@njit(cache=True)
+def warm_start_kernel(code: int, guess: np.ndarray, twist: np.ndarray, dt: float, work: np.ndarray) -> None:
+    """Move the controller's forward-kinematics start ``guess`` (its last solution) on by one control
+    period along the twist it measured (eq. 33): ``q += Δt [v; E(φ)⁻¹ ω]``.
+
+    The next solve then starts ``O(Δt²)`` from its solution instead of ``O(Δt)`` and converges in one
+    Newton step less.  ``work`` is (4, 3, 3) scratch.
+    """
+    rates = np.empty(3)
+    euler_rates_work(code, guess[3:], twist[3:], rates, work)
+    for i in range(3):
+        guess[i] += dt * twist[i]
+        guess[3 + i] += dt * rates[i]
+
+
 # ----------------------------------------------------------------------------- the compiled tick
 
 #: What :func:`closed_loop_kernel` stopped on.
@@ -370,6 +390,7 @@ def closed_loop_kernel(
     b = np.empty(6)
     zero = np.zeros(6)
     nxt = np.empty(12)
+    euler = np.empty((4, 3, 3))
     measure_kernel(code, base, plat, neutral, state, L, v)
     for k in range(k_start, k_end):
         for j in range(6):
@@ -381,6 +402,7 @@ def closed_loop_kernel(
         status, iters[k] = control_step_kernel(*ctrl, guess, inputs, out)
         if status != 0:
             return LOOP_CONTROLLER_FAILED, k, status
+        warm_start_kernel(ctrl[0], guess, out[6], dt, euler)
         piston_force_array(valve, out[0], v, force)
         if with_friction:
             near_zero = False
@@ -459,6 +481,7 @@ def _python_ticks(controller, plant, desired, valve, fp, noise, guess, dt, t, pr
     iters = np.empty(n, dtype=np.int64)
     inputs, out = np.empty((5, 6)), np.empty((7, 6))
     force, pf, hold = np.empty(6), np.zeros(6), np.zeros(6, dtype=np.int64)
+    euler = np.empty((4, 3, 3))
     v_prev = None
     every = max(1, n // 100)
     for k in range(n):
@@ -467,6 +490,7 @@ def _python_ticks(controller, plant, desired, valve, fp, noise, guess, dt, t, pr
         status, iters[k] = control_step_kernel(*args, guess, inputs, out)
         if status != 0:
             raise_for_status(controller, status, inputs[3], guess, f"t = {t[k]:.4f} s")
+        warm_start_kernel(args[0], guess, out[6], dt, euler)
         piston_force_array(valve, out[0], v, force)
         if fp is not None:
             accel = LddD[k] if v_prev is None else (v - v_prev) / dt
@@ -618,4 +642,5 @@ __all__ = [
     "simulate",
     "stick_slip_friction",
     "stick_slip_friction_kernel",
+    "warm_start_kernel",
 ]

@@ -268,3 +268,19 @@ def test_a_controller_failure_is_the_same_error_in_both_engines(hydraulic, engin
             length_noise=noise,
             engine=engine,
         )
+
+
+def test_the_warm_start_moves_the_last_pose_along_the_measured_twist(hydraulic):
+    """q + Δt [v; E⁻¹ω] is O(Δt²) from the next pose of a smooth motion, so one Newton step is enough."""
+    from motionbase.hydraulic.closed_loop import warm_start_kernel
+
+    motion = _sinusoid_motion(0.2)
+    k = 100
+    guess = motion.pose[k].copy()
+    twist = np.concatenate([motion.velocity[k], motion.angular_velocity[k]])
+    warm_start_kernel(0, guess, twist, DT, np.empty((4, 3, 3)))
+    moved_on = np.abs(guess - motion.pose[k + 1]).max()
+    assert moved_on < 0.05 * np.abs(motion.pose[k] - motion.pose[k + 1]).max()
+    desired = kin.actuator_motion(hydraulic, _sinusoid_motion(0.5))
+    run = simulate(mbc.controller_model(hydraulic), AnalyticPlant(analytic_model(hydraulic)), desired)
+    assert run.fk_iterations[1:].max() == 1

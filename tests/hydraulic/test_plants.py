@@ -288,3 +288,16 @@ def test_euler_rates_invert_the_angular_velocity_matrix(sequence, rng):
         out = np.empty(3)
         an.euler_rates_kernel(code, angles, rot.angular_velocity(angles, rates, sequence), out)
         np.testing.assert_allclose(out, rates, atol=1e-12)
+
+
+def test_roll_pitch_yaw_rates_from_the_rotation_equal_the_general_euler_rates(rng):
+    """The trigonometry-free fast path of the analytic plant against E(φ)⁻¹ω for any sequence."""
+    from motionbase.hydraulic.plants.analytic import euler_rates_kernel, roll_pitch_yaw_rates_kernel
+    from motionbase.rotations import euler_to_matrix
+
+    for _ in range(200):
+        angles, omega = rng.uniform(-1.3, 1.3, 3), rng.normal(size=3)
+        general, fast = np.empty(3), np.empty(3)
+        euler_rates_kernel(0, angles, omega, general)
+        roll_pitch_yaw_rates_kernel(np.ascontiguousarray(euler_to_matrix(angles)), omega, fast)
+        np.testing.assert_allclose(fast, general, rtol=1e-12, atol=1e-12)

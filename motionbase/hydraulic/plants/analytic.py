@@ -162,6 +162,22 @@ def euler_rates_work(code: int, angles: np.ndarray, omega: np.ndarray, out: np.n
 
 
 @njit(cache=True)
+def roll_pitch_yaw_rates_kernel(R: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
+    """Scalar kernel: :func:`euler_rates_kernel` for ``"roll-pitch-yaw"`` from the rotation matrix
+    ``R = Rz(ψ) Ry(θ) Rx(φ)`` itself (no trigonometry): with ``c = cos θ = √(R00² + R10²)``,
+
+        φ̇ = (R00 ωx + R10 ωy) / c²,   θ̇ = (R00 ωy − R10 ωx) / c,   ψ̇ = ωz − R20 φ̇
+
+    (``R00 = cψ cθ``, ``R10 = sψ cθ``, ``R20 = −sθ`` in paper 002 eq. 3's inverse).
+    """
+    c2 = R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0]
+    roll_rate = (R[0, 0] * omega[0] + R[1, 0] * omega[1]) / c2
+    out[0] = roll_rate
+    out[1] = (R[0, 0] * omega[1] - R[1, 0] * omega[0]) / math.sqrt(c2)
+    out[2] = omega[2] - R[2, 0] * roll_rate
+
+
+@njit(cache=True)
 def _mass_and_bias(body, legs, gravity, R, arms, units, lengths, twist, M, bias) -> None:
     """Mass matrix ``M`` (6, 6) and bias wrench ``b`` (6,) of the Newton-Euler model:
     ``b`` is the wrench kernel at zero twist rate, ``M`` its acceleration-linear part
@@ -236,7 +252,10 @@ def forward_dynamics_work(
         rhs[i] = f
     ratio = solve6(M, rhs, acc)
     deriv[0], deriv[1], deriv[2] = twist[0], twist[1], twist[2]
-    euler_rates_work(code, pose[3:], twist[3:], deriv[3:6], euler)
+    if code == 0:
+        roll_pitch_yaw_rates_kernel(R, twist[3:], deriv[3:6])
+    else:
+        euler_rates_work(code, pose[3:], twist[3:], deriv[3:6], euler)
     for i in range(6):
         deriv[6 + i] = acc[i]
     return ratio
@@ -572,6 +591,7 @@ __all__ = [
     "measure",
     "measure_kernel",
     "response_kernel",
+    "roll_pitch_yaw_rates_kernel",
     "simulate",
     "step",
     "step_kernel",
