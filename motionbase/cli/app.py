@@ -65,6 +65,7 @@ FLAG_FOR_PARAMETER = {
     "workers": "--workers",
     "scheduler": "--scheduler",
     "variants": "--variants",
+    "hold": "--hold",
     "tolerance_mm": "--tolerance-mm",
     "controllers": "--controllers",
     "tuned_name": "--name",

@@ -111,13 +111,22 @@ def hydraulic_montecarlo_command(
     tolerance_mm: Annotated[
         float, typer.Option("--tolerance-mm", help="The e_p tolerance, mm: the fraction of runs over it is reported.")
     ] = 1.0,
+    hold: Annotated[
+        str,
+        typer.Option(
+            "--hold",
+            help="Comma-separated error sources (payload, friction, valve, geometry, sensor) or parameters to hold "
+            "at nominal: the machine with them corrected.",
+        ),
+    ] = "",
     no_report: NoReportOption = False,
 ) -> None:
     """Paper 002's error sources drawn together (issue 12): e_p, e_v percentiles per controller, the share over a
     tolerance, which error matters most."""
-    from motionbase.experiments.hydraulic_montecarlo import run_hydraulic_montecarlo
+    from motionbase.experiments.hydraulic_montecarlo import run_hydraulic_montecarlo, spreads_holding
 
     plant = plant.value
+    spreads = spreads_holding(_names(hold) or [])
     _check_out_dir(out)
     started = time.perf_counter()
     with _Progress(f"hydraulic Monte-Carlo ({plant})") as bar:
@@ -131,6 +140,7 @@ def hydraulic_montecarlo_command(
             scheduler=scheduler,
             workers=workers,
             tolerance_mm=tolerance_mm,
+            spreads=spreads,
             progress=bar.update,
             report=not no_report,
         )

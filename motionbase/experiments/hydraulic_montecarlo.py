@@ -57,6 +57,7 @@ __all__ = [
     "Spread",
     "answer",
     "run_hydraulic_montecarlo",
+    "spreads_holding",
     "study_spec",
     "study_summary",
 ]
@@ -205,6 +206,30 @@ SPREADS: dict[str, Spread] = {
         "uniform up to 20 µm.",
     ),
 }
+
+
+def spreads_holding(hold: Sequence[str]) -> dict[str, Spread]:
+    """:data:`SPREADS` without the error sources in ``hold`` (held at their nominal values: corrected).
+
+    ``hold`` names sources (``payload``, ``friction``, ``valve``, ``geometry``, ``sensor``) or single
+    parameters (``valve_flow_gain_scale``).
+
+    Raises
+    ------
+    ConfigError
+        A name is neither, or nothing would be left to draw.
+    """
+    sources = {spread.source for spread in SPREADS.values()}
+    for name in hold:
+        if name not in sources and name not in SPREADS:
+            raise ConfigError(
+                f"hold: {name!r} is not an error source ({', '.join(sorted(sources))}) nor a drawn parameter"
+            )
+    kept = {k: v for k, v in SPREADS.items() if k not in hold and v.source not in hold}
+    if not kept:
+        raise ConfigError("hold: every error source is held; nothing would be drawn")
+    return kept
+
 
 #: The engine's counts ``summary.json`` keeps (those it writes; the rest of its summary goes under ``"sweep"``).
 ENGINE_COUNTS = (

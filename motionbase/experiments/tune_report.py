@@ -168,6 +168,7 @@ def _config(run_dir: Path, summary: dict, missing: list[str]) -> list[Table]:
         ),
         ("seed", str(opt.get("seed", "–"))),
         ("workers", str(summary.get("workers", "–"))),
+        ("evaluated", _where(summary.get("cluster"))),
         ("objective", Cell(str(objective.get("definition", "–")), wrap=True)),
         ("objective, start → tuned", f"{num(objective.get('start'), '.4f')} → {num(objective.get('tuned'), '.4f')}"),
         ("flight duration", "full" if summary.get("duration_s") is None else f"first {summary['duration_s']:g} s"),
@@ -186,3 +187,15 @@ def _is_tune_run(run_dir: Path, summary: dict | None) -> bool:
 
 
 register_run_kind("tune", tune_content, detect=_is_tune_run)
+
+
+def _where(cluster: object) -> str:
+    """Where the evaluations ran: in process, a local Dask cluster, or a scheduler's."""
+    if not isinstance(cluster, dict):
+        return "–"
+    where = cluster.get("where", "–")
+    if where == "scheduler":
+        return f"on the Dask cluster at {cluster.get('scheduler', '?')}"
+    if where == "local":
+        return f"on a local Dask cluster of {cluster.get('workers', '?')} workers"
+    return str(where)

@@ -31,6 +31,9 @@ built-in kinds, and where their loaders live:
 ``hydraulic-robustness``
     :mod:`motionbase.experiments.hydraulic_robustness_report`, for
     :func:`motionbase.experiments.hydraulic_robustness.run_hydraulic_robustness`.
+``hydraulic-montecarlo``
+    :mod:`motionbase.experiments.hydraulic_montecarlo_report`, for
+    :func:`motionbase.experiments.hydraulic_montecarlo.run_hydraulic_montecarlo`.
 ``rotary-rig``
     :mod:`motionbase.experiments.rotary_rig_report`, for
     :func:`motionbase.experiments.rotary_rig.run_rotary_rig`.

@@ -130,3 +130,16 @@ def test_command_bad_arguments_speak_in_flags(tmp_path):
     assert proc.returncode == 2 and "--tolerance-mm:" in proc.stderr
     proc = _cli("--plant", "lego", "--out", str(tmp_path / "x"))
     assert proc.returncode == 2 and "lego" in proc.stderr
+
+
+def test_holding_a_source_removes_its_parameters_from_the_draws():
+    from motionbase.experiments.hydraulic_montecarlo import SPREADS, spreads_holding
+
+    kept = spreads_holding(["valve", "length_noise_um"])
+    assert "valve_flow_gain_scale" not in kept and "supply_pressure_scale" not in kept
+    assert "length_noise_um" not in kept and "payload_mass_kg" in kept
+    assert len(kept) == len(SPREADS) - 3
+    with pytest.raises(ConfigError, match="hold: 'valves' is not an error source"):
+        spreads_holding(["valves"])
+    with pytest.raises(ConfigError, match="nothing would be drawn"):
+        spreads_holding(["payload", "friction", "valve", "geometry", "sensor"])
