@@ -30,12 +30,11 @@ for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
+from control_step import machine  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 from motionbase.sweep import hydraulic_run  # noqa: E402
 from motionbase.sweep.cluster import default_workers  # noqa: E402
@@ -44,19 +43,6 @@ from motionbase.sweep.spec import SweepSpec  # noqa: E402
 
 STEP_FLOOR_US = 15.0
 GOAL_VARIANTS, GOAL_SECONDS, GOAL_WALL_S = 1000, 10.0, 60.0
-
-
-def machine() -> list[str]:
-    model = "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            model = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), model)
-    except OSError:
-        pass
-    return [
-        f"CPU            {model} ({os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f})",
-        f"software       Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}",
-    ]
 
 
 def loop_step_us(controller: str, engine: str, seconds: float, repeats: int) -> float:
@@ -120,7 +106,7 @@ def main() -> None:
     seconds = 2.0 if args.quick else GOAL_SECONDS
     variants = args.variants or (40 if args.quick else 200)
     print("motionbase compiled closed loop and sweep benchmark (issue 12, paper 002)")
-    for line in machine():
+    for line in machine(None):
         print(line)
 
     print(
