@@ -308,7 +308,8 @@ def study_summary(
     -------
     dict
         ``runs`` (per controller: runs, ok, failed), ``percentiles``, ``fraction_over_tolerance``,
-        ``sensitivity``, ``most_important`` (per controller and metric, the top-ranked parameter),
+        ``sensitivity``, ``sensitivity_by_source`` (the error sources' grouped indices,
+        :func:`analysis.source_sensitivity`), ``most_important`` (per controller and metric, the top-ranked parameter),
         ``paired`` (what each controller buys over ``reference``); non-finite numbers as ``None``.
     """
     metrics = analysis.METRICS
@@ -331,6 +332,7 @@ def study_summary(
         "tolerance_mm": float(tolerance_mm),
         "fraction_over_tolerance": analysis.fraction_over(table, tolerance_mm, metric="e_p_mm"),
         "sensitivity": sens,
+        "sensitivity_by_source": analysis.source_sensitivity(table, _sources(parameters), metrics),
         "most_important": most,
         "reference_controller": reference,
         "paired": analysis.paired_differences(
@@ -340,6 +342,14 @@ def study_summary(
     clean = analysis.finite_or_none(out)
     clean["answer"] = answer(clean)  # type: ignore[index]
     return clean  # type: ignore[return-value]
+
+
+def _sources(parameters: Sequence[str]) -> dict[str, list[str]]:
+    """The drawn parameters grouped by their error source (:attr:`Spread.source`), in :data:`SPREADS` order."""
+    out: dict[str, list[str]] = {}
+    for name in parameters:
+        out.setdefault(SPREADS[name].source if name in SPREADS else name, []).append(name)
+    return out
 
 
 def _share(value: float | None) -> str:
@@ -375,6 +385,16 @@ def answer(stats: Mapping) -> list[str]:
         else:
             text += ": knowing it exactly would cut the spread of e_p most"
         lines.append(text + ".")
+    for c, per in (stats.get("sensitivity_by_source") or {}).items():
+        ranking = [r for r in (per.get("e_p_mm") or []) if r.get("index") is not None]
+        if len(ranking) > 1:
+            top, rest = ranking[0], ranking[1:3]
+            lines.append(
+                f"Under {c}, by error source (its parameters together): {top['source']} explains "
+                f"{_share(top['index'])} of e_p's variance (next: "
+                + ", ".join(f"{r['source']} {_share(r['index'])}" for r in rest)
+                + f"): correcting the {top['source']} pays most."
+            )
     ref = stats.get("reference_controller", REFERENCE_CONTROLLER)
     for c, per in (stats.get("paired") or {}).items():
         d = per.get("e_p_mm") or {}

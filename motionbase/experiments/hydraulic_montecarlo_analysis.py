@@ -48,6 +48,20 @@ First-order sensitivity index (:func:`correlation_ratio`)
     ρ, the index sees a dependence that is not monotonic (an error that hurts on either side of
     its nominal value, as a valve gain too high or too low).
 
+First-order index of a group of factors (:func:`grouped_index`)
+    The same ``S_G = Var(E[Y | X_G]) / Var(Y)`` for a group of factors together — one error source,
+    as the valve's flow gain and supply pressure, which one correction (measuring the valve) removes
+    together; their single indices miss what they do only jointly (a valve's flow capacity goes as
+    ``K1 √p_S``, so its error is a combination of the two).  Estimated from the given sample by
+    nearest neighbours (after the given-data estimators of Broto, Bachoc & Depecker 2020, *SIAM/ASA
+    J. Uncertainty Quantification* 8, 693): each factor rank-transformed to (0, 1), each run's
+    ``E[Y | X_G]`` estimated by the mean of its k nearest other runs in that space, and
+
+        S_G = 1 − mean_i (y_i − ȳ_N(i))² / (1 + 1/k) / Var(Y)
+
+    (the ``1 + 1/k`` removes the neighbour mean's own noise).  The variation of ``E[Y | X_G]``
+    within a neighbourhood makes it a *lower* estimate, more so for larger groups; clipped to [0, 1].
+
 Spearman's ρ (:func:`spearman`)
     The rank correlation of X_i with Y, given beside the index for the *direction* (does more of
     the error make things worse) and as a check: a monotonic effect has ρ² close to the index.
@@ -76,6 +90,8 @@ __all__ = [
     "correlation_ratio",
     "finite_or_none",
     "fraction_over",
+    "grouped_index",
+    "source_sensitivity",
     "ok_rows",
     "paired_differences",
     "percentiles",
@@ -83,6 +99,9 @@ __all__ = [
     "sensitivity",
     "spearman",
 ]
+
+#: Neighbours of :func:`grouped_index`.
+DEFAULT_NEIGHBOURS = 10
 
 #: The metrics the study reports (paper 002 eq. 54): mean actuator position and velocity errors.
 METRICS = ("e_p_mm", "e_v_mm_s")
@@ -410,6 +429,70 @@ def sensitivity(
         }
         for name, g in _groups(ok_rows(table, metrics), by).items()
     }
+
+
+def grouped_index(x: np.ndarray, y: np.ndarray, neighbours: int = DEFAULT_NEIGHBOURS) -> float:
+    """First-order index of the factors ``x`` (n, d) together on ``y`` (n,), by nearest neighbours
+    in rank space (module docstring); NaN with fewer than ``4 (neighbours + 1)`` runs or a constant ``y``."""
+    from scipy.spatial import cKDTree
+    from scipy.stats import rankdata
+
+    x = np.asarray(x, dtype=float).reshape(len(y), -1)
+    y = np.asarray(y, dtype=float)
+    n, k = y.shape[0], int(neighbours)
+    total = float(np.var(y))
+    if n < 4 * (k + 1) or not total > 0:
+        return float("nan")
+    u = np.column_stack([(rankdata(col) - 0.5) / n for col in x.T])
+    _, idx = cKDTree(u).query(u, k=k + 1)
+    local = y[idx[:, 1:]].mean(axis=1)  # the k nearest other runs (the first is the run itself)
+    unexplained = float(np.mean((y - local) ** 2)) / (1.0 + 1.0 / k)
+    return float(min(1.0, max(0.0, 1.0 - unexplained / total)))
+
+
+def source_sensitivity(
+    table: pd.DataFrame,
+    sources: Mapping[str, Sequence[str]],
+    metrics: Sequence[str] = METRICS,
+    *,
+    by: str | None = "controller",
+    neighbours: int = DEFAULT_NEIGHBOURS,
+) -> dict[str, dict[str, list[dict]]]:
+    """The error sources ranked by their grouped first-order index, per controller and metric.
+
+    Parameters
+    ----------
+    table : the sweep's table.
+    sources : source name → its drawn parameters (columns of ``table``).
+    metrics, by : as :func:`sensitivity`.
+    neighbours : :func:`grouped_index`'s k.
+
+    Returns
+    -------
+    dict
+        ``{group: {metric: [{"source", "parameters", "index"}, ...]}}``, largest index first.
+
+    Raises
+    ------
+    DataError
+        A parameter or metric column is missing.
+    """
+    _need_columns(table, [*(p for ps in sources.values() for p in ps), *metrics])
+    out: dict[str, dict[str, list[dict]]] = {}
+    for name, g in _groups(ok_rows(table, metrics), by).items():
+        out[name] = {}
+        for m in metrics:
+            y = g[m].to_numpy(dtype=float)
+            rows = [
+                {
+                    "source": source,
+                    "parameters": list(params),
+                    "index": grouped_index(g[list(params)].to_numpy(dtype=float), y, neighbours),
+                }
+                for source, params in sources.items()
+            ]
+            out[name][m] = sorted(rows, key=lambda r: -r["index"] if np.isfinite(r["index"]) else np.inf)
+    return out
 
 
 def paired_differences(

@@ -414,6 +414,24 @@ def _tables(
                     collapsed=m != "e_p_mm",
                 )
             )
+    by_source = summary.get("sensitivity_by_source") or {}
+    srows = [
+        (c, _label(m), r["source"], ", ".join(r["parameters"]), num(r.get("index"), ".3f"))
+        for c in controllers
+        for m in analysis.METRICS
+        for r in (by_source.get(c, {}).get(m) or [])
+    ]
+    if srows:
+        tables.append(
+            Table(
+                "Sensitivity by error source (its parameters together)",
+                ("controller", "metric", "source", "parameters", "index"),
+                tuple(srows),
+                "The first-order index of a source's parameters taken together: what one correction of that "
+                "source (measuring the valve, identifying friction) would remove; nearest-neighbour estimate, "
+                "a lower bound.",
+            )
+        )
     ref = summary.get("reference_controller", "D")
     paired = summary.get("paired", {}) or {}
     prow = []

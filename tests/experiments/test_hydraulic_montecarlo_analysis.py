@@ -178,3 +178,36 @@ def test_missing_columns_are_named():
 def test_finite_or_none_makes_json_safe():
     out = a.finite_or_none({"a": (np.float64("nan"), np.int64(3)), "b": [{"c": float("inf")}]})
     assert out == {"a": [None, 3], "b": [{"c": None}]}
+
+
+def test_grouped_index_sees_what_two_factors_do_only_together():
+    """y = |x1 + x2|: each factor alone explains little (the V cancels its mean), together all of it;
+    a factor y does not depend on scores ≈ 0; one of two additive factors ≈ its share."""
+    rng = np.random.default_rng(4)
+    x = rng.uniform(-1.0, 1.0, (2000, 3))
+    y = np.abs(x[:, 0] + x[:, 1])
+    assert a.grouped_index(x[:, :2], y) > 0.85
+    assert a.grouped_index(x[:, :1], y) < 0.2
+    assert a.grouped_index(x[:, 2:], y) < 0.03
+    additive = x[:, 0] + 0.5 * x[:, 1]  # shares 0.8 and 0.2
+    assert a.grouped_index(x[:, :1], additive) == pytest.approx(0.8, abs=0.05)
+
+
+def test_sources_are_ranked_by_their_grouped_index():
+    rng = np.random.default_rng(5)
+    n = 1000
+    table = pd.DataFrame(
+        {
+            "controller": "F",
+            "status": "ok",
+            "a1": rng.uniform(0.9, 1.1, n),
+            "a2": rng.uniform(0.9, 1.1, n),
+            "b": rng.uniform(0.0, 1.0, n),
+        }
+    )
+    table["e_p_mm"] = 10 * np.abs(table.a1 * np.sqrt(table.a2) - 1) + 0.1 * table.b
+    table["e_v_mm_s"] = table.b
+    ranked = a.source_sensitivity(table, {"valve": ["a1", "a2"], "other": ["b"]})
+    assert [r["source"] for r in ranked["F"]["e_p_mm"]] == ["valve", "other"]
+    assert ranked["F"]["e_p_mm"][0]["index"] > 0.8
+    assert [r["source"] for r in ranked["F"]["e_v_mm_s"]] == ["other", "valve"]
