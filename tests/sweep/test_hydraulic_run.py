@@ -99,3 +99,24 @@ def test_bad_values_are_one_line_errors():
         hyd.HYDRAULIC.values({"controller": "Z"})
     with pytest.raises(ConfigError, match="viscous"):
         _metrics(friction_viscous_scale=-1.0)
+
+
+@pytest.mark.slow
+def test_a_drawn_machine_gives_the_same_errors_on_both_plants():
+    """Joint errors, a heavier payload, a weaker valve, more friction: the analytic plant (compiled loop)
+    and the MuJoCo multibody plant (Python loop), two independent models, agree on e_p and e_v."""
+    varied = {
+        "joint_error_mm": 1.5,
+        "payload_mass_kg": 62.0,
+        "payload_inertia_scale": 1.3,
+        "valve_flow_gain_scale": 0.99,
+        "friction_coulomb_scale": 1.2,
+        "length_noise_um": 5.0,
+    }
+    values = hyd.HYDRAULIC.values(varied)
+    analytic = hyd.evaluate(hyd.HydraulicSettings(duration_s=0.5), values, 11)
+    mujoco = hyd.evaluate(hyd.HydraulicSettings(duration_s=0.5, plant="mujoco"), values, 11)
+    assert mujoco["e_p_mm"] == pytest.approx(analytic["e_p_mm"], rel=1e-4)
+    assert mujoco["e_v_mm_s"] == pytest.approx(analytic["e_v_mm_s"], rel=1e-4)
+    nominal = hyd.evaluate(hyd.HydraulicSettings(duration_s=0.5), hyd.HYDRAULIC.values({}), 11)
+    assert analytic["e_p_mm"] > 3 * nominal["e_p_mm"]  # the drawn machine really is off nominal
