@@ -366,7 +366,7 @@ def closed_loop_kernel(
     state : (12,) plant state ``[pose, twist]``, advanced in place.
     guess : (6,) the controller's forward-kinematics warm start, updated in place.
     v_prev : (6,) the last tick's measured velocities (read from ``k_start > 0``), updated in place.
-    log : (N, 8, 6) receives per tick the rows lengths, velocities, pose, currents, ``P^H_D``,
+    log : (N, 7, 6) receives per tick the rows lengths, velocities, pose, currents, ``P^H_D``,
         ``P^H``, ``P^F`` (see :class:`HydraulicRun`).
     held : (N, 6) int, receives 1 where friction held the actuator.
     iters : (N,) receives the controller's Newton iterations.
@@ -512,12 +512,12 @@ def _python_ticks(controller, plant, desired, valve, fp, noise, guess, dt, t, pr
     return lengths, velocities, poses, currents, commanded, hydraulic, friction, held, iters
 
 
-def _compiled_ticks(controller, plant, desired, valve, fp, noise, guess, dt, progress):
+def _compiled_ticks(controller, plant, desired, valve, fp, noise, guess, dt, t, progress):
     """The loop in :func:`closed_loop_kernel`, in ~1 % chunks when ``progress`` is given."""
     LD, LdD, LddD = desired
     n = LD.shape[0]
     stacked = np.ascontiguousarray(np.stack([LD, LdD, LddD], axis=1))
-    log, held, iters = np.zeros((n, 8, 6)), np.zeros((n, 6), dtype=np.int64), np.zeros(n, dtype=np.int64)
+    log, held, iters = np.zeros((n, 7, 6)), np.zeros((n, 6), dtype=np.int64), np.zeros(n, dtype=np.int64)
     state, v_prev = plant.state, np.zeros(6)
     dyn = plant.model.dynamics.kernel_args
     substeps = substep_count(plant.model, dt)
@@ -530,12 +530,12 @@ def _compiled_ticks(controller, plant, desired, valve, fp, noise, guess, dt, pro
             k0, min(n, k0 + chunk), state, guess, v_prev, log, held, iters,
         )  # fmt: skip
         if stop == LOOP_CONTROLLER_FAILED:
-            raise_for_status(controller, status, _measured(plant, state) + noise[k], guess, f"t = {k * dt:.4f} s")
+            raise_for_status(controller, status, _measured(plant, state) + noise[k], guess, f"t = {t[k]:.4f} s")
         if stop == LOOP_PLANT_SINGULAR:
             raise SingularityError("analytic plant: the mass matrix became singular (pivot ratio below 1e-12)")
         if progress is not None:
             progress(min(n, k0 + chunk) / n)
-    plant.load_state(state, n * dt)
+    plant.load_state(state, t[-1] - t[0] + dt)
     return log, held.astype(bool), iters
 
 
@@ -602,7 +602,7 @@ def simulate(
     if engine == "compiled" and not compiled:
         raise ConfigError("engine: the compiled loop needs the analytic plant")
     if compiled:
-        log, held, iters = _compiled_ticks(controller, plant, (LD, LdD, LddD), valve, fp, noise, guess, dt, progress)
+        log, held, iters = _compiled_ticks(controller, plant, (LD, LdD, LddD), valve, fp, noise, guess, dt, t, progress)
         lengths, velocities, poses = log[:, 0], log[:, 1], log[:, 2]
         currents, commanded, hydraulic, friction = log[:, 3], log[:, 4], log[:, 5], log[:, 6]
     else:
