@@ -21,6 +21,10 @@ so).  A varied value is applied as the tuner applies a search vector (``space.mo
 factors) and must land inside the tuner's bounds; with every factor at 1 the run uses the base
 description itself, so the nominal run *is* the direct cue run.
 
+**Flights.** ``flight`` (categorical, grid only) flies one of the built-in JSBSim scenarios in
+place of the ``[base]`` table's ``vehicle`` (nominal ``""``: the base's vehicle), so a grid over
+flights crossed with Monte-Carlo factors asks which parameters hold up over every flight.
+
 Flights (JSBSim takes seconds), rigs and descriptions are loaded once per worker process.
 """
 
@@ -44,9 +48,11 @@ from motionbase.platform.rig import StewartRig
 from motionbase.presets.schema import PositiveFloat, Spec
 from motionbase.sweep.run_kind import Parameter, RunKind, Value
 from motionbase.vehicle import load_vehicle_motion
+from motionbase.vehicle.jsbsim_flight import SCENARIOS
 
 __all__ = [
     "CUE",
+    "FLIGHT",
     "METRICS",
     "PARAMETERS",
     "CueSettings",
@@ -104,8 +110,18 @@ def _parameters() -> tuple[dict[str, Parameter], dict[str, tuple[str | None, str
     return params, target
 
 
-#: The variable parameters by name (every one a factor, nominal 1: see the module docstring).
+#: The categorical parameter that picks a built-in flight (module docstring).
+FLIGHT = "flight"
+
+#: The variable parameters by name: the factors (nominal 1, see the module docstring) and ``flight``.
 PARAMETERS, _TARGET = _parameters()
+PARAMETERS[FLIGHT] = Parameter(
+    FLIGHT,
+    "",
+    "",
+    "a built-in JSBSim flight flown in place of the base's vehicle (grid only; nominal: the base's vehicle)",
+    tuple(sorted(SCENARIOS)),
+)
 
 #: What one run returns: the cue score and the tuner's objective, the actuator limits, per-axis rms errors
 #: (raw in SI units, m/s² and rad/s; perceived through the vestibular model) and perceived false cues.
@@ -127,8 +143,10 @@ METRICS = (
 
 def _factors(values: dict[str, Value]) -> dict[str, float]:
     """Every parameter's factor (nominal 1 where ``values`` leaves it out), checked."""
-    out = {name: 1.0 for name in PARAMETERS}
+    out = {name: 1.0 for name in PARAMETERS if name != FLIGHT}
     for name, value in values.items():
+        if name == FLIGHT:
+            continue
         if name not in PARAMETERS:
             raise ConfigError(
                 f"{name}: not a parameter of cue runs (they are factors such as {next(iter(PARAMETERS))})"
@@ -197,7 +215,9 @@ def cueing_model(settings: CueSettings, values: dict[str, Value]) -> Any:
 def run_variant(settings: CueSettings, values: dict[str, Value]) -> CueRun:
     """The cue run of one variant."""
     model = cueing_model(settings, values)
-    motion = _vehicle(settings.vehicle, settings.sample_rate_hz, settings.duration_s)
+    flight = str(values.get(FLIGHT) or "")
+    vehicle = f"jsbsim:{flight}" if flight else settings.vehicle
+    motion = _vehicle(vehicle, settings.sample_rate_hz, settings.duration_s)
     return run_cue(motion, _rig(settings.rig), model)
 
 

@@ -56,8 +56,8 @@ def test_the_kind_is_registered_and_covers_every_tuning_space():
         for p in tuning.parameter_space(algo).parameters:
             own = p.name if p.name.startswith("input.") else f"{algo}.{p.name}"
             assert (own if own.endswith(".scale") else own + "_scale") in names
-    assert all(p.nominal == 1.0 for p in CUE.parameters.values())
-    assert len(names) == 27 + 29 + 10 - 2 * 6  # the six input gains are shared
+    assert all(p.nominal == 1.0 for name, p in CUE.parameters.items() if name != "flight")
+    assert len(names) == 27 + 29 + 10 - 2 * 6 + 1  # the six input gains are shared; and the flight
 
 
 def test_nominal_is_the_direct_cue_run(settings, flight, electric):
@@ -116,3 +116,19 @@ def test_other_algorithms_vary_their_own_parameters(flight):
     varied = evaluate(optimal, {"optimal.longitudinal.position_scale": 10.0}, 0)
     assert varied["score"] != nominal["score"]
     assert evaluate(optimal, {"classical.tilt.roll.zeta_scale": 1.0}, 0) == nominal  # other algorithms' at 1: fine
+
+
+@pytest.mark.slow
+def test_flight_flies_a_built_in_scenario_in_place_of_the_base_vehicle():
+    """A grid over flights: flight = b737-pitch is the run whose base vehicle is jsbsim:b737-pitch."""
+    base = CueSettings(vehicle="jsbsim:b737-takeoff", duration_s=8.0)
+    via_parameter = evaluate(base, CUE.values({"flight": "b737-pitch"}), 0)
+    direct = evaluate(CueSettings(vehicle="jsbsim:b737-pitch", duration_s=8.0), CUE.values({}), 0)
+    assert via_parameter == direct
+    assert via_parameter != evaluate(base, CUE.values({}), 0)
+
+
+def test_flight_must_be_a_built_in_scenario():
+    with pytest.raises(ConfigError, match="flight: must be one of"):
+        CUE.values({"flight": "a380-ditching"})
+    assert CUE.parameters["flight"].categorical
