@@ -15,7 +15,6 @@ import typer
 from rich.console import Console
 
 from motionbase.cli.app import _check_out_dir, _user_errors, app, console
-from motionbase.errors import ConfigError
 
 # The library names the scheduler's address `scheduler` (motionbase.sweep.cluster); the option is --scheduler.
 
@@ -86,17 +85,12 @@ def sweep_command(
     """Run a sweep: every variant of a base run (a grid, Monte-Carlo draws from the spec's seed) as an
     independent task on Dask. Writes variants.parquet (as variants finish) and summary.json; a rerun
     with the same --out computes only the variants not yet finished."""
-    from motionbase.sweep.cluster import check_scheduler_address
+    from motionbase.sweep.cluster import check_cluster_arguments
     from motionbase.sweep.engine import run_sweep
     from motionbase.sweep.spec import load_sweep_spec
     from motionbase.sweep.store import VARIANTS_FILE
 
-    if scheduler is not None:
-        check_scheduler_address(scheduler)
-        if workers is not None:
-            raise ConfigError("--workers: sizes the local cluster; a --scheduler's workers are its own")
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers: must be a whole number ≥ 1, got {workers}")
+    check_cluster_arguments(scheduler, workers)
     sweep = load_sweep_spec(spec)
     _check_out_dir(out)
     console.print(sweep.describe(), highlight=False, soft_wrap=True)

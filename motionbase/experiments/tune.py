@@ -57,7 +57,7 @@ from motionbase.errors import ConfigError
 from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_json, write_text
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
-from motionbase.sweep.cluster import check_scheduler_address, default_workers, open_client
+from motionbase.sweep.cluster import check_cluster_arguments, default_workers, open_client
 from motionbase.vehicle import load_vehicle_motion
 
 __all__ = [
@@ -122,9 +122,7 @@ def check_tune_arguments(
     if not _is_int(seed) or seed < 0:
         raise ConfigError(f"seed: must be an integer ≥ 0, got {seed!r}")
     if scheduler is not None:
-        check_scheduler_address(scheduler)
-        if workers is not None:
-            raise ConfigError("workers: sizes the local cluster; a remote scheduler's workers are its own")
+        check_cluster_arguments(scheduler, workers)
         return 0
     count = default_workers() if workers is None else workers
     if not _is_int(count) or count < 1:

@@ -42,6 +42,22 @@ def check_scheduler_address(address: str) -> str:
     return text
 
 
+def check_cluster_arguments(scheduler: str | None, workers: int | None) -> None:
+    """Check :func:`open_client`'s arguments before a long run starts.
+
+    Raises
+    ------
+    ConfigError
+        ``workers`` is not a whole number ≥ 1 or is given with ``scheduler``, or ``scheduler`` is no address.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"workers: must be a whole number ≥ 1, got {workers!r}")
+    if scheduler is not None:
+        if workers is not None:
+            raise ConfigError("workers: sizes the local cluster; a remote scheduler's workers are its own")
+        check_scheduler_address(scheduler)
+
+
 @contextmanager
 def open_client(scheduler: str | None = None, workers: int | None = None, *, timeout_s: float = 10.0) -> Iterator:
     """A ``distributed.Client``: to ``scheduler`` if given, else to a local cluster started (and closed) here.
@@ -61,11 +77,8 @@ def open_client(scheduler: str | None = None, workers: int | None = None, *, tim
     """
     from distributed import Client, LocalCluster
 
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ConfigError(f"workers: must be a whole number ≥ 1, got {workers!r}")
+    check_cluster_arguments(scheduler, workers)
     if scheduler is not None:
-        if workers is not None:
-            raise ConfigError("workers: sizes the local cluster; a remote scheduler's workers are its own")
         address = check_scheduler_address(scheduler)
         try:
             client = Client(address, timeout=timeout_s)
@@ -92,4 +105,4 @@ def open_client(scheduler: str | None = None, workers: int | None = None, *, tim
         yield client
 
 
-__all__ = ["WORKER_ENV", "check_scheduler_address", "default_workers", "open_client"]
+__all__ = ["WORKER_ENV", "check_cluster_arguments", "check_scheduler_address", "default_workers", "open_client"]
