@@ -7,7 +7,8 @@ with exit code 2.
 * :mod:`motionbase.cli.app`: the Typer app, the flag vocabulary of errors
   (:data:`~motionbase.cli.app.FLAG_FOR_PARAMETER`), shared options and helpers,
   and the core commands (``rig``, ``ik``, ``fk``, ``cue``, ``identify``, ``demo``,
-  ``report``, ``drive``, ``stream``);
+  ``report``);
+* :mod:`motionbase.cli.live`: ``motionbase drive`` and ``motionbase stream`` (a rig driven live);
 * :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``;
 * :mod:`motionbase.cli.tune`: ``motionbase tune`` (a cueing algorithm's parameters searched for a rig);
 * :mod:`motionbase.cli.sweep`: ``motionbase sweep`` (a base run under parameter variations, on Dask).
@@ -18,6 +19,7 @@ sub-app) from :mod:`motionbase.cli.app`, and is imported below.
 
 from motionbase.cli import (
     experiments,  # noqa: F401  (registers its commands)
+    live,  # noqa: F401  (registers its commands)
     sweep,  # noqa: F401  (registers its command)
     tune,  # noqa: F401  (registers its command)
 )
