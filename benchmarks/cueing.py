@@ -9,7 +9,11 @@ Prints
   of the resulting pose (the live loop's per-sample work), median and p99;
 - batch: samples per second of the washout over a whole series plus inverse
   kinematics (lengths only, and lengths + velocities + accelerations);
-beside the floors of issue 3 (<= 20 µs per sample, >= 500 000 samples/s).
+beside the floors of issue 3 (<= 20 µs per sample, >= 500 000 samples/s);
+- tick (classical washout only): µs per live-loop tick, median and p99, warm, of the unfused
+  chain (``algorithm.step`` → ``kinematics.actuator_lengths`` → ``safety.step``) and of the fused
+  compiled tick (:class:`motionbase.live.classical_tick.ClassicalTick`, one call), beside the floor
+  of issue 13 (fused <= 5 µs per tick), at ``--tick-rate`` Hz.
 It is a benchmark: it exits 0 whatever the figures.
 """
 
@@ -23,7 +27,11 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from motionbase.cueing import algorithm as cueing_algorithm  # noqa: E402
 from motionbase.cueing.algorithm import algorithm_of, load_cueing  # noqa: E402
+from motionbase.cueing.washout import ClassicalWashout  # noqa: E402
+from motionbase.live import safety as sf  # noqa: E402
+from motionbase.live.classical_tick import ClassicalTick  # noqa: E402
 from motionbase.motion import STANDARD_GRAVITY, VehicleMotion  # noqa: E402
 from motionbase.platform import kinematics as kin  # noqa: E402
 from motionbase.platform.loader import load_stewart_rig  # noqa: E402
@@ -52,6 +60,8 @@ def main() -> None:
     ap.add_argument("--washout", default=None, help="short for --cueing classical:P")
     ap.add_argument("--samples", type=int, default=1_000_000, help="batch series length")
     ap.add_argument("--stream", type=int, default=20_000, help="streaming samples timed")
+    ap.add_argument("--ticks", type=int, default=50_000, help="live-loop ticks timed (fused and unfused)")
+    ap.add_argument("--tick-rate", type=float, default=1000.0, help="live-loop rate for the tick timings, Hz")
     args = ap.parse_args()
 
     rig = load_stewart_rig(args.rig)
@@ -99,6 +109,59 @@ def main() -> None:
         print(f"batch {name:<48} {rates[name] / 1e6:6.2f} M samples/s")
     r = rates["washout + IK lengths"]
     print(f"floor >= 500 000 samples/s (washout + IK lengths): {'PASS' if r >= 5e5 else 'FAIL'}")
+
+    if isinstance(model, ClassicalWashout):
+        time_ticks(rig, model, inputs[: args.ticks], 1.0 / args.tick_rate)
+    else:
+        print(f"tick: the fused compiled tick runs the classical washout only (not {wo.name})")
+
+
+def _percentiles(times: np.ndarray) -> tuple[float, float]:
+    return float(np.median(times) * 1e6), float(np.percentile(times, 99) * 1e6)
+
+
+def time_ticks(rig, model: ClassicalWashout, inputs: np.ndarray, dt: float) -> None:
+    """One live-loop tick (washout step, IK lengths, safety step), unfused and fused, warm."""
+    safety_model = sf.SafetyModel.from_rig(rig)
+    n = inputs.shape[0]
+    warm = min(n, 2000)
+
+    def unfused() -> np.ndarray:
+        ws, ss = cueing_algorithm.initial_state(model, dt), sf.initial_state(safety_model)
+        times = np.empty(n)
+        for k in range(warm + n):
+            v = inputs[k % n]
+            t0 = time.perf_counter()
+            ws, platform = cueing_algorithm.step(model, ws, v, dt)
+            ss, safe, status = sf.step(safety_model, ss, kin.actuator_lengths(rig, platform.pose)[0], dt)
+            t1 = time.perf_counter()
+            if k >= warm:
+                times[k - warm] = t1 - t0
+        return times
+
+    def fused() -> np.ndarray:
+        tick = ClassicalTick(rig, model, safety_model, dt)
+        tick.warm_up()
+        rows = [np.ascontiguousarray(v) for v in inputs]
+        step = tick.step
+        times = np.empty(n)
+        for k in range(warm + n):
+            v = rows[k % n]
+            t0 = time.perf_counter()
+            step(v, dt, True, False, False, False, False)
+            t1 = time.perf_counter()
+            if k >= warm:
+                times[k - warm] = t1 - t0
+        return times
+
+    print(f"tick at {1.0 / dt:g} Hz, classical washout {model.name} (warm, {n} ticks):")
+    med_u, p99_u = _percentiles(unfused())
+    print(f"  unfused chain (washout step -> IK lengths -> safety step): median {med_u:6.2f} µs, p99 {p99_u:6.2f} µs")
+    med_f, p99_f = _percentiles(fused())
+    print(
+        f"  fused compiled tick (ClassicalTick.step, one call):        median {med_f:6.2f} µs, p99 {p99_f:6.2f} µs"
+        f"   (floor <= 5 µs: {'PASS' if med_f <= 5.0 else 'FAIL'}; {med_u / med_f:.1f}x the unfused)"
+    )
 
 
 if __name__ == "__main__":

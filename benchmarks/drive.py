@@ -3,11 +3,13 @@
 Run: ``python benchmarks/drive.py [--rate 1000] [--seconds 10] [--priority 50]``
 
 A JSBSim take-off is streamed as FlightGear net-FDM packets from a separate
-process over loopback UDP into the fixed-rate loop (washout → IK → safety → a
-file sink).  Prints p50/p99/max loop jitter (|period − 1/rate|) and
-packet-to-output latency (packet received → setpoint written), then how many
-packets per second each decoder turns into samples.  Floors of issue 6:
-p99 jitter <= 1 ms and p99 latency <= 2 ms at 1 kHz; >= 10 000 packets/s.
+process over loopback UDP into the fixed-rate loop (the Stewart stage: washout →
+IK → safety, one compiled call per tick for the classical washout → a file sink).
+Prints p50/p99/max loop jitter (|period − 1/rate|), the maximum period, the
+tick's work time and packet-to-output latency (packet received → setpoint
+written), then how many packets per second each decoder turns into samples.
+Floors of issue 13 (item 7), at 1 kHz on an idle machine with ordinary scheduling:
+p99 jitter <= 200 µs and p99 latency <= 0.5 ms; decoders >= 10 000 packets/s.
 ``--priority`` asks for SCHED_FIFO (Linux, root) as ``motionbase drive --priority`` does.
 It is a benchmark: it exits 0 whatever the figures.
 """
@@ -27,6 +29,7 @@ from motionbase.cueing.algorithm import load_cueing
 from motionbase.live.loop import drive
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import open_source
+from motionbase.live.stewart_stage import StewartStage
 from motionbase.live.telemetry import fgnetfdm, xplane
 from motionbase.live.timing import set_realtime_priority
 from motionbase.platform.loader import load_stewart_rig
@@ -60,10 +63,12 @@ def loop_figures(args) -> None:
         ],
         stdout=subprocess.DEVNULL,
     )
+    stage = StewartStage(rig, load_cueing(args.cueing), rate_hz=args.rate)
+    stage.warm_up()  # compile before the streamer's clock matters (drive warms up again: cached, fast)
     with tempfile.TemporaryDirectory() as tmp:
         sink = open_sink(f"file:{os.path.join(tmp, 'out.csv')}", rig)
         time.sleep(1.5)  # the streamer's start-up (imports, JSBSim flight)
-        stats = drive(rig, load_cueing(args.cueing), source, sink, rate_hz=args.rate, duration_s=args.seconds)
+        stats = drive(stage, source, sink, rate_hz=args.rate, duration_s=args.seconds)
     streamer.kill()
     d = stats.to_dict()
     j, lat = d["loop_jitter_us"], d["packet_to_output_latency_ms"]
@@ -72,15 +77,20 @@ def loop_figures(args) -> None:
         print(f"(priority refused: {refused})")
     print(
         f"loop at {args.rate:g} Hz for {args.seconds:g} s ({sched}), {d['ticks']} ticks, {d['late_ticks']} late, "
-        f"net-FDM at {args.packet_rate:g} packets/s, {d['samples_used']} samples used"
+        f"{d['missed_ticks']} missed, net-FDM at {args.packet_rate:g} packets/s, {d['samples_used']} samples used, "
+        f"cueing path {d['cueing_path']}"
     )
+    w, per = d["tick_work_us"], d["loop_period_ms"]
     print(
         f"  loop jitter   p50 {j['p50']:8.1f} µs   p99 {j['p99']:8.1f} µs   max {j['max']:8.1f} µs   "
-        f"(floor p99 <= 1000 µs: {'PASS' if j['p99'] <= 1000 else 'FAIL'})"
+        f"(floor p99 <= 200 µs: {'PASS' if j['p99'] <= 200 else 'FAIL'}); max period {per['max']:.3f} ms"
     )
     print(
         f"  packet→output p50 {lat['p50']:8.3f} ms   p99 {lat['p99']:8.3f} ms   max {lat['max']:8.3f} ms   "
-        f"(floor p99 <= 2 ms: {'PASS' if lat['p99'] <= 2 else 'FAIL'})"
+        f"(floor p99 <= 0.5 ms: {'PASS' if lat['p99'] <= 0.5 else 'FAIL'})"
+    )
+    print(
+        f"  tick work     p50 {w['p50']:8.1f} µs   p99 {w['p99']:8.1f} µs   max {w['max']:8.1f} µs (poll, tick, sinks)"
     )
 
 

@@ -20,6 +20,7 @@ It is a benchmark: it exits 0 whatever the figures.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
 import threading
@@ -31,30 +32,33 @@ from motionbase.cueing import algorithm as cueing_algorithm
 from motionbase.live.loop import REST_INPUT, drive
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import open_source
+from motionbase.live.stewart_stage import StewartStage
 from motionbase.live.timing import sleep_until
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.vehicle import load_vehicle_motion
 
 
 def tick_thread(rate: float, seconds: float) -> tuple[list[float], int]:
-    """The loop's timing skeleton (sleep_until, late = more than one period behind): periods and late ticks."""
+    """The loop's timing skeleton (:mod:`motionbase.live.loop`: deadlines on the grid, the next one at least half a
+    period after the tick, late = more than half a period after its deadline): periods and late ticks."""
     dt = 1.0 / rate
     periods, late = [], 0
     clock = time.perf_counter
-    next_tick = start = clock()
+    deadline = start = clock()
+    k = 0
     prev = None
     while True:
         now = clock()
         if prev is not None:
             periods.append(now - prev)
         prev = now
+        if now - deadline > 0.5 * dt:
+            late += 1
         if now - start >= seconds:
             return periods, late
-        next_tick += dt
-        if clock() > next_tick + dt:
-            late += 1
-            next_tick = clock()
-        sleep_until(next_tick, clock)
+        k = max(k + 1, math.ceil((clock() + 0.5 * dt - start) / dt))
+        deadline = start + k * dt
+        sleep_until(deadline, clock)
 
 
 def jitter_line(periods: list[float], rate: float) -> str:
@@ -106,9 +110,8 @@ def drive_figures(args) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             source = open_source(args.source)
             sink = open_sink(f"file:{os.path.join(tmp, 'out.csv')}", rig)
-            stats = drive(
-                rig, cueing_algorithm.load_cueing(spec), source, sink, rate_hz=args.rate, duration_s=args.seconds
-            )
+            stage = StewartStage(rig, cueing_algorithm.load_cueing(spec), rate_hz=args.rate)
+            stats = drive(stage, source, sink, rate_hz=args.rate, duration_s=args.seconds)
         d = stats.to_dict()
         j = d["loop_jitter_us"]
         print(

@@ -70,6 +70,14 @@ FLAG_FOR_PARAMETER = {
     "controllers": "--controllers",
     "tuned_name": "--name",
     "margin": "--margin",
+    "listen": "--listen",
+    "feedback_to": "--feedback-to",
+    "feedback": "--feedback",
+    "fault": "--fault",
+    "feedback_rate_hz": "--rate",
+    "step_rate_hz": "--step-rate",
+    "bandwidth_hz": "--bandwidth",
+    "checks": "--checks",
 }
 
 _LEADING_PARAMETER = re.compile(r"^([a-z_]+)(:| must)")

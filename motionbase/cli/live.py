@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 from typing import Annotated, Optional
 
@@ -22,6 +24,15 @@ from motionbase.cli.app import (
 )
 from motionbase.errors import ConfigError
 
+#: The line ``drive`` prints when Ctrl-C (or SIGTERM) comes before its loop ran.
+STARTUP_INTERRUPT_LINE = "interrupted before the loop started; nothing was commanded"
+#: Exit code of a run stopped by the user before it started, or by a second interrupt (an e-stop).
+INTERRUPTED_EXIT = 130
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
 
 @app.command("drive")
 @_user_errors
@@ -30,20 +41,36 @@ def drive_command(
         str,
         typer.Option(
             "--source",
-            help="fgnetfdm://HOST:PORT | xplane://HOST:PORT | xplane-data://HOST:PORT | replay:FILE[?speed=S] "
-            "| jsbsim:SCENARIO",
+            help="fgnetfdm://HOST:PORT | xplane://HOST:PORT | xplane-data://HOST:PORT[?version=11|12] "
+            "| replay:FILE[?speed=S] | jsbsim:SCENARIO",
         ),
     ] = "jsbsim:b737-takeoff",
     rig: RigOption = "electric-6dof",
     cueing: CueingOption = None,
     washout: WashoutOption = None,
     sink: Annotated[
-        str,
+        Optional[list[str]],
         typer.Option(
             "--sink",
-            help="udp://HOST:PORT?format=TEMPLATE&bits=N | serial:///dev/ttyUSB0?baud=B&format=... | file:PATH",
+            help="udp://HOST:PORT?format=TEMPLATE&bits=N | serial:///dev/ttyUSB0?baud=B&preset=smc3&axes=4-6 "
+            "| file:PATH; give it several times for several boards (default file:drive.csv).",
         ),
-    ] = "file:drive.csv",
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Let a file: sink replace an existing file (once the first row is written).")
+    ] = False,
+    plant: Annotated[
+        Optional[str],
+        typer.Option("--plant", help="Rotary rigs: 'sim' closes the PID loop on the simulated rig (no hardware)."),
+    ] = None,
+    feedback: Annotated[
+        Optional[str],
+        typer.Option(
+            "--feedback",
+            help="Read the rig's position feedback (udp://HOST:PORT | serial://DEVICE?baud=B): park when it is "
+            "lost, e-stop on a tracking error or a stuck actuator.",
+        ),
+    ] = None,
     rate: Annotated[float, typer.Option("--rate", help="Loop rate, Hz (60-1000).")] = 500.0,
     duration: Annotated[
         Optional[float],
@@ -55,7 +82,11 @@ def drive_command(
         Optional[str], typer.Option("--stats", help="Write the run's loop statistics as JSON here.")
     ] = None,
     source_filter: Annotated[
-        Optional[str], typer.Option("--accept-from", help="Only accept telemetry from this IP (or IP:PORT).")
+        Optional[str],
+        typer.Option(
+            "--accept-from",
+            help="Only accept telemetry from this IPv4 address (or IP:PORT); default: the first sender.",
+        ),
     ] = None,
     timeout: Annotated[
         float, typer.Option("--telemetry-timeout", help="Fade to neutral after this long without telemetry, s.")
@@ -65,25 +96,80 @@ def drive_command(
         typer.Option("--priority", help="Run the loop under SCHED_FIFO at this priority (1-99; Linux, root)."),
     ] = None,
 ) -> None:
-    """Drive a rig live: simulator telemetry -> cueing (classical washout) -> IK -> safety -> actuator setpoints."""
-    from motionbase.live.loop import drive, write_stats
-    from motionbase.live.safety import SafetyModel
-    from motionbase.live.sinks import open_sink
-    from motionbase.live.sources import open_source
-    from motionbase.live.timing import set_realtime_priority
-    from motionbase.platform.loader import load_stewart_rig
+    """Drive a rig live: simulator telemetry -> cueing -> IK (or the rotary rig's PID) -> safety -> setpoints.
 
-    r = load_stewart_rig(rig)
+    Ctrl-C (or SIGTERM) parks the rig; a second one aborts the park with an e-stop (brake, hold, exit 130).
+    """
+    previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)  # SIGTERM at start-up: as Ctrl-C
+    try:
+        _drive(source, rig, cueing, washout, sink or ["file:drive.csv"], force, plant, feedback, rate, duration,
+               stats, source_filter, timeout, priority)  # fmt: skip
+    except KeyboardInterrupt:  # only before the loop ran (the loop turns signals into a park or an e-stop)
+        sys.stderr.write(STARTUP_INTERRUPT_LINE + "\n")
+        sys.stdout.flush()
+        sys.stderr.flush()
+        # Nothing to clean up (sinks closed, nothing sent).  os._exit, not an exception: a Ctrl-C that lands in
+        # code an extension ran through PyRun_* marks the interpreter "interrupted" for good, and it would then
+        # end by SIGINT (-2) whatever code it was given.
+        os._exit(INTERRUPTED_EXIT)
+    finally:
+        signal.signal(signal.SIGTERM, previous_term)
+
+
+def _stage(r, rig: str, cueing, washout, plant, feedback, rate, timeout):
+    """The RigStage of the rig's kind (Stewart: the cueing chain; rotary: the attitude mapping and PID)."""
+    from motionbase.live.safety import SafetyModel
+
+    if r.kind == "rotary":
+        from motionbase.live.rotary_stage import rotary_stage
+
+        if cueing is not None or washout is not None:
+            raise ConfigError(
+                "--cueing: a rotary rig maps the attitude itself; --cueing and --washout are for Stewart rigs"
+            )
+        if plant is None and feedback is None:
+            raise ConfigError(f"--plant: the {rig} rig's PID needs a measured angle: --plant sim or --feedback URL")
+        return rotary_stage(r, plant, feedback=feedback is not None and plant is None, telemetry_timeout=timeout), None
+    from motionbase.live.stewart_stage import StewartStage
+
+    if plant is not None:
+        raise ConfigError(f"--plant: only a rotary rig simulates its plant in the loop; {rig} is a Stewart rig")
     w = _load_cueing(cueing, washout)
+    model = SafetyModel.from_rig(r, telemetry_timeout=timeout)
+    return StewartStage(r, w, rate_hz=rate, safety_model=model), w
+
+
+def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, duration, stats, source_filter,
+           timeout, priority) -> None:  # fmt: skip
+    from motionbase.live.loop import ESTOP_REASON, drive, write_stats
+    from motionbase.live.sinks import open_sinks
+    from motionbase.live.sources import open_source
+    from motionbase.live.telemetry.udp import parse_accept_from
+    from motionbase.live.timing import set_realtime_priority
+    from motionbase.rigs import load_rig
+
+    r = load_rig(rig)
     if stats:
         _check_writable(stats, "--stats")
-    filt = None
-    if source_filter:
-        host, _, port = source_filter.partition(":")
-        filt = (host, int(port)) if port.isdigit() else host
+    filt = parse_accept_from(source_filter) if source_filter else None
+    stage, w = _stage(r, rig, cueing, washout, plant, feedback, rate, timeout)
+    try:
+        out = open_sinks(sinks, stage.output_range, stage.record_columns, force=force)
+    except ConfigError as err:  # the CLI's word for ?force=1
+        text = str(err)
+        if "exists; refusing to overwrite it" in text:
+            text = text.split(" (use ")[0] + " (pass --force to replace it)"
+        raise ConfigError(text) from None
+    monitor = None
     src = open_source(source, source_filter=filt)
-    out = open_sink(sink, r)
-    model = SafetyModel.from_rig(r, telemetry_timeout=timeout)
+    try:
+        if feedback is not None:
+            from motionbase.live.feedback import FeedbackMonitor
+
+            monitor = FeedbackMonitor.for_rig(feedback, r)
+    except BaseException:
+        src.close()
+        raise
     live = sys.stderr.isatty()
     refused = set_realtime_priority(priority)
     if refused:
@@ -92,35 +178,62 @@ def drive_command(
     def show(st, t):
         d = st.to_dict()
         sys.stderr.write(
-            f"\r t={t:6.1f} s  ticks={d['ticks']}  jitter p99={_fmt_or_dash(d['loop_jitter_us']['p99'], '.0f')} us  "
+            f"\r t={t:6.1f} s  ticks={d['ticks']}  period max={_fmt_or_dash(d['loop_period_ms']['max'], '.1f')} ms  "
+            f"jitter p99={_fmt_or_dash(d['loop_jitter_us']['p99'], '.0f')} us  "
             f"latency p99={_fmt_or_dash(d['packet_to_output_latency_ms']['p99'], '.2f')} ms  "
             f"packets={d['packets'].get('accepted', 0)} malformed={d['malformed']}   "
         )
 
+    def event(message: str) -> None:
+        sys.stderr.write(("\n" if live else "") + message + "\n")
+
     result = drive(
-        r, w, src, out, rate_hz=rate, duration_s=duration, safety_model=model, on_tick=show if live else None
+        stage,
+        src,
+        out,
+        rate_hz=rate,
+        duration_s=duration,
+        feedback=monitor,
+        on_tick=show if live else None,
+        on_event=event,
     )
     if live:
         sys.stderr.write("\n")
     data = result.to_dict()
+    context = {"rig": rig, "rig_kind": r.kind, "source": source, "sink": sinks[0] if len(sinks) == 1 else sinks}
+    if w is not None:
+        context.update(_cueing_context(w))
     if stats:
-        write_stats(result, stats, rig=rig, **_cueing_context(w), source=source, sink=sink)
-    jit, lat = data["loop_jitter_us"], data["packet_to_output_latency_ms"]
-    console.print(
-        f"{data['exit_reason'] or 'stopped'}; parked: {data['parked']}; {data['ticks']} ticks at {rate:g} Hz; "
-        f"jitter p99 {_fmt_or_dash(jit['p99'], '.0f')} us; latency p99 {_fmt_or_dash(lat['p99'], '.2f')} ms; "
-        f"samples used {data['samples_used']}; malformed {data['malformed']}",
-        highlight=False,
-    )
+        write_stats(result, stats, **context, sinks=out.stats())
+    print(summary_line(data, rate), flush=True)  # one line, never wrapped
     worker = data["cueing_worker"]
-    if worker:
-        rate, upd = worker["achieved_update_rate_hz"], worker["update_time_ms"]
+    if worker and "updates" in worker:
+        wrate, upd = worker["achieved_update_rate_hz"], worker["update_time_ms"]
         console.print(
-            f"cueing worker: {worker['updates']} updates at {_fmt_or_dash(rate, '.1f')} Hz "
+            f"cueing worker: {worker['updates']} updates at {_fmt_or_dash(wrate, '.1f')} Hz "
             f"(asked {worker['update_rate_hz']:g}); update time p50 {_fmt_or_dash(upd['p50'], '.1f')} ms, "
             f"p99 {_fmt_or_dash(upd['p99'], '.1f')} ms; fallbacks {worker['fallbacks']}",
             highlight=False,
         )
+    if data["feedback_faults"]:
+        faults = ", ".join(f"{k} {v}" for k, v in data["feedback_faults"].items())
+        console.print(f"feedback faults: {faults}", highlight=False)
+    if result.exit_reason == ESTOP_REASON:
+        raise typer.Exit(code=INTERRUPTED_EXIT)
+    if result.exit_reason.startswith("feedback:"):
+        raise typer.Exit(code=1)
+
+
+def summary_line(data: dict, rate: float) -> str:
+    """The one-line result of a drive: why it stopped, parked, ticks, max period, jitter, latency, packets."""
+    jit, lat, per = data["loop_jitter_us"], data["packet_to_output_latency_ms"], data["loop_period_ms"]
+    return (
+        f"{data['exit_reason'] or 'stopped'}; parked: {data['parked']}; {data['ticks']} ticks at {rate:g} Hz "
+        f"({data['late_ticks']} late, {data['missed_ticks']} missed); period max {_fmt_or_dash(per['max'], '.2f')} ms; "
+        f"jitter p99 {_fmt_or_dash(jit['p99'], '.0f')} us, max {_fmt_or_dash(jit['max'], '.0f')} us; "
+        f"latency p99 {_fmt_or_dash(lat['p99'], '.2f')} ms; samples used {data['samples_used']}; "
+        f"malformed {data['malformed']}"
+    )
 
 
 @app.command("stream")

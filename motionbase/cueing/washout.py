@@ -264,6 +264,12 @@ class _Discrete:
     bank: FilterBank
     par: np.ndarray  # (_N_PAR,) kernel parameters, slots _K_FX … _DT
 
+    @property
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """``(phi, gamma_prev, gamma_now, c, du, dv, par)``: the leading arguments of :func:`washout_kernel`."""
+        b = self.bank
+        return b.phi, b.gamma_prev, b.gamma_now, b.c, b.du, b.dv, self.par
+
 
 class WashoutState(NamedTuple):
     """Explicit washout state (plain arrays).
@@ -496,6 +502,12 @@ def _washout_kernel(phi, gamma_prev, gamma_now, c, du, dv, par, x, u, tilt, att,
         att[0] = angles[0]
         att[1] = angles[1]
         att[2] = angles[2]
+
+
+#: The washout kernel under its public name, for compiled callers outside this module (the live loop's fused
+#: tick, :mod:`motionbase.live.classical_tick`): ``washout_kernel(*model.discrete(dt).kernel_args, x, u, tilt,
+#: attitude, inputs, pose, velocity, angular_velocity, acceleration, angular_acceleration)``.
+washout_kernel = _washout_kernel
 
 
 # ----------------------------------------------------------------------------- public API

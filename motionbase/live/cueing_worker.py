@@ -77,6 +77,7 @@ import numpy as np
 from motionbase.cueing import algorithm as cueing_algorithm
 from motionbase.cueing.washout import PlatformSample
 from motionbase.errors import ConfigError, MotionbaseError
+from motionbase.live.loop_stats import StreamingStat
 from motionbase.platform.rig import StewartRig
 from motionbase.rotations import euler_to_matrix, matrix_to_euler
 
@@ -457,11 +458,9 @@ class CueingWorker:
 # ----------------------------------------------------------------------------- the loop's side
 
 
-def _percentiles(values: list[float], scale: float) -> dict[str, float | None]:
-    if not values:
-        return {"p50": None, "p99": None, "max": None}
-    a = np.asarray(values) * scale
-    return {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+def _percentiles(values: StreamingStat, scale: float) -> dict[str, float | None]:
+    summary = values.summary(scale)
+    return {"p50": summary["p50"], "p99": summary["p99"], "max": summary["max"]}
 
 
 class OffLoopCueing:
@@ -483,8 +482,8 @@ class OffLoopCueing:
         self.held_slot = -1
         self.next_slot = 0
         self.pending: dict[int, float] = {}  # slot → when it was requested
-        self.update_times: list[float] = []
-        self.result_latencies: list[float] = []
+        self.update_times = StreamingStat()  # fixed memory, however long the run (s)
+        self.result_latencies = StreamingStat()
         self.requests = self.skipped = self.updates = self.invalid = 0
         self.fallbacks = self.fallback_ticks = 0
         self.fallback_reasons: dict[str, int] = {}
@@ -524,8 +523,8 @@ class OffLoopCueing:
         for old in [s for s in self.pending if s < slot]:  # answered out of order or lost: not waited for
             del self.pending[old]
         if sent is not None:
-            self.result_latencies.append(now - sent)
-        self.update_times.append(float(result[_UPDATE_S]))
+            self.result_latencies.add(now - sent)
+        self.update_times.add(float(result[_UPDATE_S]))
         self.last_result = result
         output = result[_OUTPUT]
         if not np.all(np.isfinite(output)):

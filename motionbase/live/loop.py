@@ -1,81 +1,80 @@
-"""The live motion driver: telemetry in, safe actuator setpoints out, at a fixed rate.
+"""The live motion driver: telemetry in, safe setpoints out, at a fixed rate, for any kind of rig.
 
 ::
 
-    source.poll ─→ cueing step ─→ actuator_lengths ─→ safety.step ─→ sink.write
-    (telemetry)    (paper 000)     (inverse kinematics)  (limits)        (UDP, serial, file)
+    source.poll ─→ stage.tick ─────────────────────────→ stage.output ─→ sinks.write
+    (telemetry,    (the rig's own chain: cueing, IK or      (lengths, or      (UDP, serial, file)
+     bounded)       the angle mapping, then the safety       a PID's signals)
+                    stage on the time that really passed)    ↑ feedback.poll / feedback.check
 
-Every tick runs the same blocks as an offline run (:mod:`motionbase.cueing.algorithm`,
-:mod:`motionbase.platform.kinematics`), one sample at a time, then the safety stage
-(:mod:`motionbase.live.safety`), which alone decides what reaches the rig: nothing
-that arrives can command it outside its stroke, velocity or acceleration limits.
-The driver soft-starts from park, fades to neutral when telemetry stops for
-longer than the timeout, holds (or fades) while the simulator is paused, and
-parks on exit, on Ctrl-C and on an error in the loop.
+Every kind of rig is driven through a :class:`RigStage`: the Stewart platform by
+:class:`motionbase.live.stewart_stage.StewartStage` (cueing → IK → safety), paper 001's rotary rig by
+:mod:`motionbase.live.rotary_stage`.  The stage's safety stage (:mod:`motionbase.live.safety`) alone decides
+what reaches the rig: nothing that arrives can command it outside its stroke, velocity or acceleration
+limits.  The driver soft-starts from park, fades to neutral when telemetry stops for longer than the
+timeout, holds (or fades) while the simulator is paused, and parks on exit, on Ctrl-C and on an error.
 
-A cueing algorithm whose step is too slow for a tick (:data:`OFF_LOOP_ALGORITHMS`: the MPC solves a
-QP at every update) is stepped off the loop, in its own process at its model's ``update_rate``
-(:mod:`motionbase.live.cueing_worker`): each tick the loop hands it the latest vehicle input and
-evaluates the newest result under the held acceleration, without ever waiting for it; a worker that
-dies, hangs or returns non-finite output makes the loop fall back (counted in
-``DriveStats.cueing_fallbacks``) to holding the last good command and fading to neutral through the
-safety stage, exactly as when telemetry stops.  Every other algorithm steps in the tick, as before.
+**Timing.**  Tick ``k`` is due at ``start + k·dt`` (one grid, no drift).  After a tick the next deadline
+is the first grid point at least half a period after the tick's end: the ticks in between are skipped
+(counted in ``missed_ticks``), never fired back to back to catch up, so the setpoints never reach the
+board faster than once every half period.  A tick that starts more than half a period after its deadline
+is counted in ``late_ticks``.  The stage's safety step is given ``h``, the time that really passed since
+the previous output (the safety model clamps it to its ``max_dt``), not the nominal period: velocity and
+acceleration are limited in wall-clock time, whatever the scheduling does.
 
-Sources and sinks are named by URL-like strings: :mod:`motionbase.live.sources` lists the
-sources (``fgnetfdm://``, ``xplane://``, ``xplane-data://``, ``replay:``, ``jsbsim:``),
-:func:`motionbase.live.sinks.open_sink` the sinks (``udp://``, ``serial://``, ``file:``).
+**Telemetry.**  A sample counts only if it is plausible (:mod:`motionbase.live.telemetry.plausibility`);
+telemetry is *good* while the last good sample is younger than the safety model's ``telemetry_timeout``
+at the end of the poll, so a flood of garbage (or a poll that took long) makes the rig fade.  Receiving is
+bounded per poll by the receiver (:class:`~motionbase.live.telemetry.udp.UdpReceiver`).
+
+**Stopping.**  The first SIGINT/SIGTERM parks (exit reason ``interrupted``); a second one aborts the
+park: the safety stage's e-stop brakes every actuator at its full deceleration and holds, the loop says so
+through ``on_event`` and ends once the rig is at rest, at most the longest ``v_max/a_max`` plus two
+``max_dt`` and :data:`ESTOP_EXTRA_TICKS` ticks later (exit reason :data:`ESTOP_REASON`).  Position
+feedback (:class:`~motionbase.live.feedback.FeedbackMonitor`) parks the rig on "feedback lost" and e-stops
+it on any other fault, each counted.
+
+**Statistics** (:class:`DriveStats`) are bounded: streaming quantiles in a fixed histogram
+(:mod:`motionbase.live.loop_stats`), so ``to_dict()`` and the live display cost the same at hour 10 as at
+second 10.
 """
 
 from __future__ import annotations
 
 import math
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from motionbase import io
-from motionbase.cueing import algorithm as cueing_algorithm
 from motionbase.errors import ConfigError
 from motionbase.live import safety as sf
-from motionbase.live.cueing_worker import CueingWorker, OffLoopCueing, held_motion, pose_at, rest_output
-from motionbase.live.sinks import Sink
+from motionbase.live.loop_stats import StreamingStat
+from motionbase.live.sinks import ActuatorRange, Sink, SinkGroup
 from motionbase.live.sources import LiveSource
+from motionbase.live.stewart_stage import OFF_LOOP_ALGORITHMS, REST_INPUT, StewartStage, off_loop_rate
+from motionbase.live.telemetry import plausibility
+from motionbase.live.telemetry.plausibility import plausible
 from motionbase.live.telemetry.sample import TelemetrySample
 from motionbase.live.timing import LOOP_CLOCK, sleep_until
-from motionbase.motion import STANDARD_GRAVITY
-from motionbase.platform.kinematics import actuator_lengths
 from motionbase.platform.rig import StewartRig
 
-__all__ = ["OFF_LOOP_ALGORITHMS", "DriveStats", "REST_INPUT", "drive", "off_loop_rate", "plausible", "write_stats"]
-
-#: Telemetry beyond these bounds is physically implausible for any aircraft (a
-#: corrupted packet that still decodes): it is dropped and counted, never fed
-#: to the washout.
-MAX_PLAUSIBLE_SPECIFIC_FORCE = 30 * STANDARD_GRAVITY  # m/s²
-MAX_PLAUSIBLE_RATE = 20.0  # rad/s
-
-
-def plausible(sample: TelemetrySample) -> bool:
-    """Finite, and within :data:`MAX_PLAUSIBLE_SPECIFIC_FORCE` and :data:`MAX_PLAUSIBLE_RATE`."""
-    f, w = sample.specific_force, sample.angular_velocity
-    return bool(
-        np.all(np.isfinite(f))
-        and np.all(np.isfinite(w))
-        and np.all(np.isfinite(sample.attitude))
-        and np.max(np.abs(f)) <= MAX_PLAUSIBLE_SPECIFIC_FORCE
-        and np.max(np.abs(w)) <= MAX_PLAUSIBLE_RATE
-    )
-
-
-#: Vehicle input while no telemetry is valid: at rest in 1 g, so the washout decays to neutral.
-REST_INPUT = np.array([0.0, 0.0, -STANDARD_GRAVITY, 0.0, 0.0, 0.0])
-
-
-# ----------------------------------------------------------------------------- the loop
+__all__ = [
+    "ESTOP_REASON",
+    "OFF_LOOP_ALGORITHMS",
+    "InterruptedBeforeStart",
+    "REST_INPUT",
+    "DriveStats",
+    "RigStage",
+    "drive",
+    "off_loop_rate",
+    "plausible",
+    "write_stats",
+]
 
 #: Loop rates accepted, Hz.  Below 60 Hz the setpoint steps of a 0.6 m/s actuator exceed 10 mm and
 #: are felt as a judder; above 1 kHz the 1 ms budget of a tick is spent in scheduling jitter, not work.
@@ -86,70 +85,120 @@ DISPLAY_INTERVAL_S = 0.5
 #: Ticks the safety stage must report "parked" before the loop ends: the second confirms that the
 #: parked setpoint has been written to the sink at least once after the stage reached it.
 PARKED_TICKS_TO_STOP = 2
+#: The next deadline is the first grid point at least this fraction of a period after a tick's end.
+MIN_GAP_PERIODS = 0.5
+#: A tick starting more than this fraction of a period after its deadline is late.
+LATE_PERIODS = 0.5
+#: Ticks with unchanged setpoints that mean "at rest" after an e-stop, and extra ticks of the e-stop bound.
+AT_REST_TICKS, ESTOP_EXTRA_TICKS = 2, 5
+#: ``exit_reason`` when a second interrupt aborted the park.
+ESTOP_REASON = "interrupted twice: park aborted, e-stop (braked to a hold)"
 
-#: Cueing algorithms stepped off the loop, in a worker process at their model's ``update_rate`` (Hz):
-#: their step is slower than a tick (the MPC solves a QP at every update, 3–15 ms).  The rule is
-#: explicit here, by the registered name; every other algorithm steps in the tick.
-OFF_LOOP_ALGORITHMS = frozenset({"mpc"})
 
+@runtime_checkable
+class RigStage(Protocol):
+    """What the loop drives each tick: one kind of rig's chain from vehicle input to setpoints.
 
-def off_loop_rate(cueing: Any) -> float | None:
-    """The update rate (Hz) a cueing model is stepped at off the loop, or None if it steps in the tick.
-
-    Examples
-    --------
-    >>> from motionbase.cueing.algorithm import load_cueing
-    >>> off_loop_rate(load_cueing("classical")), off_loop_rate(load_cueing("mpc"))
-    (None, 50.0)
+    ``n`` setpoints (6 lengths, or 3 angles) with the limits ``safety_model``; ``output_range`` is what
+    frame sinks map to counts (lengths, angles, or 0..255 signals); ``record_columns`` the file sink's
+    columns after ``t``.  Implemented by :class:`~motionbase.live.stewart_stage.StewartStage` and the
+    rotary stage (:mod:`motionbase.live.rotary_stage`).
     """
-    if cueing_algorithm.algorithm_of(cueing).name not in OFF_LOOP_ALGORITHMS:
-        return None
-    return float(cueing.update_rate)
+
+    n: int
+    safety_model: sf.SafetyModel
+    output_range: ActuatorRange
+    record_columns: list[str]
+
+    def warm_up(self) -> None:
+        """Compile everything (start any worker) before the first deadline."""
+        ...
+
+    def tick(
+        self,
+        now: float,
+        h: float,
+        sample: TelemetrySample | None,
+        telemetry_ok: bool,
+        paused: bool,
+        request_park: bool,
+        estop: bool,
+        reset: bool,
+    ) -> tuple[np.ndarray, sf.SafetyStatus]:
+        """Desired setpoints from the vehicle input, then the safety stage over ``h`` (s, the time since the
+        previous output); the SAFE setpoints.  ``sample is None`` with ``telemetry_ok`` holds the last one."""
+        ...
+
+    def output(self, now: float, safe: np.ndarray, h: float, measured: np.ndarray | None) -> np.ndarray:
+        """What frame sinks get (Stewart: the safe lengths; rotary: the PID's 8-bit signals)."""
+        ...
+
+    def record(self, safe: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """A file-sink row (``len(record_columns)`` values)."""
+        ...
+
+    def summary(self) -> dict:
+        """Stage counters for ``--stats``."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def _counter(name: str) -> property:
+    return property(lambda self: self.stage.get(name), doc=f"The stage's ``{name}`` (Stewart stages).")
 
 
 @dataclass
 class DriveStats:
-    """Per-run statistics of the fixed-rate loop (written as JSON by :meth:`to_dict`)."""
+    """Statistics of one run of the loop, in memory that does not grow with the run (:meth:`to_dict`)."""
 
     rate_hz: float
     ticks: int = 0
     late_ticks: int = 0
-    periods: list = field(default_factory=list)
-    latencies: list = field(default_factory=list)
+    missed_ticks: int = 0
+    periods: StreamingStat = field(default_factory=StreamingStat)  # s, tick start to tick start
+    jitter: StreamingStat = field(default_factory=StreamingStat)  # s, |period − 1/rate|
+    lateness: StreamingStat = field(default_factory=StreamingStat)  # s, tick start − its deadline
+    work: StreamingStat = field(default_factory=StreamingStat)  # s, tick start → outputs written
+    latencies: StreamingStat = field(default_factory=StreamingStat)  # s, packet received → output written
     samples_used: int = 0
     implausible: int = 0
-    washout_resets: int = 0
+    implausible_reasons: dict = field(default_factory=dict)
     modes: dict = field(default_factory=dict)
     flags: dict = field(default_factory=dict)
     source: dict = field(default_factory=dict)
+    stage: dict = field(default_factory=dict)
+    feedback: dict = field(default_factory=dict)
+    feedback_faults: dict = field(default_factory=dict)
     exit_reason: str = ""
     parked: bool = False
-    cueing_path: str = "loop"
-    cueing_fallbacks: int = 0
-    cueing_worker: dict = field(default_factory=dict)
+    estopped: bool = False
+    clock_start: float = math.nan  # the loop's clock at tick 0 (a file sink's t is relative to it), s
+
+    cueing_path = _counter("cueing_path")
+    cueing_fallbacks = _counter("cueing_fallbacks")
+    cueing_worker = _counter("cueing_worker")
+    washout_resets = _counter("washout_resets")
 
     def to_dict(self) -> dict:
-        period = 1.0 / self.rate_hz
-        jitter = np.abs(np.asarray(self.periods) - period) if self.periods else np.zeros(1)
-        lat = np.asarray(self.latencies) if self.latencies else np.full(1, np.nan)
-
-        def pct(a, q, scale):
-            v = float(np.percentile(a, q)) * scale
-            return v if math.isfinite(v) else None
-
+        """JSON-ready; its cost does not depend on how long the loop ran."""
+        jit = self.jitter.summary(1e6)
+        lat = self.latencies.summary(1e3)
         return {
             "rate_hz": self.rate_hz,
+            "clock_start_s": self.clock_start,
             "ticks": self.ticks,
             "late_ticks": self.late_ticks,
-            "loop_jitter_us": {"p50": pct(jitter, 50, 1e6), "p99": pct(jitter, 99, 1e6), "max": pct(jitter, 100, 1e6)},
-            "packet_to_output_latency_ms": {
-                "p50": pct(lat, 50, 1e3),
-                "p99": pct(lat, 99, 1e3),
-                "max": pct(lat, 100, 1e3),
-            },
+            "missed_ticks": self.missed_ticks,
+            "loop_period_ms": self.periods.summary(1e3),
+            "loop_jitter_us": jit,
+            "deadline_lateness_us": self.lateness.summary(1e6),
+            "tick_work_us": self.work.summary(1e6),
+            "packet_to_output_latency_ms": lat,
             "samples_used": self.samples_used,
             "implausible": self.implausible,
-            "washout_resets": self.washout_resets,
+            "implausible_reasons": dict(self.implausible_reasons),
+            "washout_resets": self.stage.get("washout_resets", 0),
             "packets": self.source,
             "dropped": self.source.get("stale", 0),
             "late": self.source.get("out_of_order", 0),
@@ -158,17 +207,21 @@ class DriveStats:
             "safety_flags": self.flags,
             "exit_reason": self.exit_reason,
             "parked": self.parked,
-            "cueing_path": self.cueing_path,
-            "cueing_fallbacks": self.cueing_fallbacks,
-            "cueing_worker": self.cueing_worker or None,
+            "estopped": self.estopped,
+            "feedback": self.feedback or None,
+            "feedback_faults": dict(self.feedback_faults),
+            "stage": self.stage,
+            "cueing_path": self.stage.get("cueing_path"),
+            "cueing_fallbacks": self.stage.get("cueing_fallbacks", 0),
+            "cueing_worker": self.stage.get("cueing_worker"),
         }
 
 
 class _Interrupt:
-    """Turn SIGINT/SIGTERM into a flag the loop checks, so it can park the rig first."""
+    """Count SIGINT/SIGTERM in a flag the loop checks: the first parks the rig, the second e-stops it."""
 
     def __init__(self):
-        self.requested = False
+        self.count = 0
         self.previous = {}
 
     def __enter__(self):
@@ -180,7 +233,11 @@ class _Interrupt:
         return self
 
     def _handler(self, signum, frame):
-        self.requested = True
+        self.count += 1
+
+    @property
+    def requested(self) -> bool:
+        return self.count > 0
 
     def __exit__(self, *exc):
         for sig, handler in self.previous.items():
@@ -188,180 +245,225 @@ class _Interrupt:
         return False
 
 
+class InterruptedBeforeStart(KeyboardInterrupt):
+    """Ctrl-C while the stage warmed up or the sinks opened: the loop never ran, nothing was commanded."""
+
+
+def _estop_bound(model: sf.SafetyModel, dt: float) -> float:
+    """Longest time from an e-stop to rest, s: braking from full speed, two ``max_dt``, a few ticks."""
+    return float(np.max(model.max_velocity / model.max_acceleration)) + 2.0 * model.max_dt + ESTOP_EXTRA_TICKS * dt
+
+
 def drive(
-    rig: StewartRig,
-    cueing: Any,
+    stage: RigStage,
     source: LiveSource,
-    sink: Sink,
-    *,
+    sinks: Sink | Sequence[Sink] | None = None,
+    *legacy: Any,
     rate_hz: float = 500.0,
     duration_s: float | None = None,
-    safety_model: sf.SafetyModel | None = None,
+    feedback: Any = None,
     stop_when_source_ends: bool = True,
     on_tick: Callable[[DriveStats, float], None] | None = None,
+    on_event: Callable[[str], None] | None = None,
     clock: Callable[[], float] = LOOP_CLOCK,
+    safety_model: sf.SafetyModel | None = None,
 ) -> DriveStats:
-    """Run the fixed-rate loop until ``duration_s``, the end of a replay, or Ctrl-C; then park.
+    """Run the fixed-rate loop until ``duration_s``, the end of a replay, Ctrl-C or a fault; then park.
 
     Parameters
     ----------
-    cueing : a cueing model of any registered algorithm (:func:`motionbase.cueing.algorithm.load_cueing`).
-        One of :data:`OFF_LOOP_ALGORITHMS` is stepped by a worker process at its ``update_rate``
-        (started, set up and warmed up before the first tick, stopped after parking); any other in the tick.
+    stage : RigStage
+        The rig's chain (:class:`~motionbase.live.stewart_stage.StewartStage`, the rotary stage).
+        The earlier form ``drive(rig, cueing, source, sink, safety_model=...)`` builds a StewartStage.
+    source : LiveSource
+    sinks : a Sink (one, or a group from :func:`motionbase.live.sinks.open_sinks`), or a list of them.
     rate_hz : loop rate, :data:`MIN_RATE_HZ` to :data:`MAX_RATE_HZ`.
     duration_s : wall time of live motion before parking (None: until the source ends or Ctrl-C).
+    feedback : a :class:`~motionbase.live.feedback.FeedbackMonitor` (or None): its measurements go to
+        ``stage.output``; "feedback lost" parks, any other fault e-stops (counted in ``feedback_faults``).
     on_tick : optional callable(stats, tick_time) called about twice a second (live display).
+    on_event : optional callable(message) told what the loop decided (a second interrupt, a fault).
+    clock : the loop's clock (s).
 
     Returns
     -------
     DriveStats
-        With ``cueing_path`` (``"loop"`` or ``"worker"``), and for the worker its summary
-        (:meth:`motionbase.live.cueing_worker.OffLoopCueing.summary`) and ``cueing_fallbacks``.
+        With the stage's summary in ``stage`` (a Stewart stage: ``cueing_path``, ``cueing_worker``, ...).
 
     Raises
     ------
     ConfigError
-        ``rate_hz`` or ``duration_s`` out of range, ``rate_hz`` below an off-loop model's ``update_rate``,
-        or a model the worker could not set up.
+        ``rate_hz`` or ``duration_s`` out of range (or, building a StewartStage, what it refuses).
+    Exception
+        An error in the loop (the source, the stage) is raised after the rig has parked.
     """
     if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
         raise ConfigError(f"rate_hz: must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, got {rate_hz:g}")
     if duration_s is not None and not duration_s > 0:
         raise ConfigError(f"duration_s: must be positive, got {duration_s:g}")
-    dt = 1.0 / rate_hz
-    model = safety_model or sf.SafetyModel.from_rig(rig)
-    timeout = model.telemetry_timeout
-    cueing = cueing_algorithm.for_rig(cueing, rig)  # an algorithm that uses the rig's limits gets this rig's
-    cue = cueing_algorithm.algorithm_of(cueing)  # resolved once, not per tick
-    update_rate = off_loop_rate(cueing)
-    if update_rate is not None and update_rate > rate_hz:
-        raise ConfigError(
-            f"rate_hz: must be at least the cueing's update_rate ({update_rate:g} Hz) for the {cue.name} "
-            f"algorithm, got {rate_hz:g}"
-        )
+    if isinstance(stage, StewartRig):  # drive(rig, cueing, source, sink): the Stewart stage of that rig
+        rig, cueing, source, sinks = stage, source, sinks, (legacy[0] if legacy else None)
+        stage = StewartStage(rig, cueing, rate_hz=rate_hz, safety_model=safety_model)
+    elif legacy or safety_model is not None:
+        raise TypeError("drive(stage, source, sinks, ...): the safety model belongs to the stage")
+    sink: Sink = SinkGroup(sinks) if isinstance(sinks, (list, tuple)) else sinks
+    timeout = stage.safety_model.telemetry_timeout
     stats = DriveStats(rate_hz=rate_hz)
-    worker = None if update_rate is None else CueingWorker(cueing, rig, update_rate, REST_INPUT)
-    off: OffLoopCueing | None = None
+    failure: BaseException | None = None
     try:
-        if worker is None:
-            wstate = cue.initial_state(cueing, dt)
-            # Warm up every compiled kernel before the first deadline (the results are discarded).
-            _, warm = cue.step(cueing, wstate, REST_INPUT, dt)
-            warm_pose = warm.pose
-        else:
-            worker.start()  # blocks until the worker has set up and warmed up the model
-            stats.cueing_path, stats.cueing_worker = "worker", {"pid": worker.pid, "update_rate_hz": update_rate}
-            wstate = None
-            warm_pose = pose_at(held_motion(rest_output(), 0.0), dt)  # the loop's share of the work, warmed up
-        sstate = sf.initial_state(model)
-        sf.step(model, sstate, actuator_lengths(rig, warm_pose)[0], dt)
-        last: TelemetrySample | None = None
-        last_rx = -math.inf
-        vehicle_input = REST_INPUT.copy()
-        park_requested = False
-        parked_ticks = 0
-        start = clock()
-        next_tick = start
-        prev = None
-        next_report = start + DISPLAY_INTERVAL_S
-        failure: BaseException | None = None
-        commanded = model.neutral.copy()
-        off = None if worker is None else OffLoopCueing(worker, start)
-        sink.open()
+        try:
+            stage.warm_up()
+            stats.stage = stage.summary()
+            sink.open()
+        except KeyboardInterrupt:
+            sink.close()
+            raise InterruptedBeforeStart() from None
         try:
             with _Interrupt() as interrupt:
-                while True:
-                    now = clock()
-                    if prev is not None:
-                        stats.periods.append(now - prev)
-                    prev = now
-                    fresh, telemetry_ok, paused, cueing_ok = False, False, False, True
-                    if failure is None:
-                        try:
-                            sample = source.poll(now)
-                            if sample is not None and not plausible(sample):
-                                stats.implausible += 1
-                                sample = None
-                            fresh = sample is not None
-                            if fresh:
-                                last, last_rx = sample, sample.received_at
-                                stats.samples_used += 1
-                            telemetry_ok = last is not None and (now - last_rx) <= timeout
-                            if telemetry_ok:
-                                vehicle_input[:3] = last.specific_force
-                                vehicle_input[3:] = last.angular_velocity
-                            else:
-                                vehicle_input[:] = REST_INPUT
-                            paused = bool(last.paused) if telemetry_ok and last.paused is not None else False
-                            if off is None:
-                                wstate, platform = cue.step(cueing, wstate, vehicle_input, dt)
-                                if not np.all(np.isfinite(platform.pose)):
-                                    # Should not happen with plausible input; never let a poisoned filter state persist.
-                                    stats.washout_resets += 1
-                                    wstate = cue.initial_state(cueing, dt)
-                                commanded = actuator_lengths(rig, platform.pose)[0]
-                            else:
-                                pose = off.sample(now, vehicle_input)  # None: the worker failed, fall back
-                                cueing_ok = pose is not None
-                                if cueing_ok:
-                                    commanded = actuator_lengths(rig, pose)[0]
-                        except Exception as err:  # noqa: BLE001 - anything upstream: park first, re-raise after
-                            failure = err
-                            stats.exit_reason, park_requested = f"error: {err}", True
-                            telemetry_ok = False
-                    if not park_requested:
-                        reason = _stop_reason(interrupt, duration_s, now - start, source, stop_when_source_ends)
-                        if reason:
-                            stats.exit_reason, park_requested = reason, True
-                    sstate, safe, status = sf.step(
-                        model,
-                        sstate,
-                        commanded,
-                        dt,
-                        telemetry_ok=telemetry_ok
-                        and cueing_ok,  # a failed worker: hold, then fade, as without telemetry
-                        paused=paused,
-                        request_park=park_requested,
-                    )
-                    sink.write(now - start, safe)
-                    if fresh:
-                        stats.latencies.append(clock() - sample.received_at)
-                    stats.ticks += 1
-                    mode = status.mode_name
-                    stats.modes[mode] = stats.modes.get(mode, 0) + 1
-                    for flag in status.flag_names:
-                        stats.flags[flag] = stats.flags.get(flag, 0) + 1
-                    if park_requested and status.parked:
-                        parked_ticks += 1
-                        if parked_ticks >= PARKED_TICKS_TO_STOP:
-                            stats.parked = True
-                            break
-                    if on_tick is not None and now >= next_report and failure is None:
-                        next_report = now + DISPLAY_INTERVAL_S
-                        stats.source = dict(source.stats)
-                        if off is not None:
-                            stats.cueing_fallbacks = off.fallbacks
-                        on_tick(stats, now - start)
-                    next_tick += dt
-                    if clock() > next_tick + dt:
-                        stats.late_ticks += 1
-                        next_tick = clock()  # fell behind: do not try to catch up in a burst
-                    sleep_until(next_tick, clock)
+                failure = _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, timeout,
+                               stop_when_source_ends, on_tick, on_event, clock)  # fmt: skip
         finally:
             try:
                 stats.source = dict(source.stats)
                 source.close()
             finally:
-                sink.close()
+                try:
+                    if feedback is not None:
+                        stats.feedback = feedback.stats()
+                        feedback.close()
+                finally:
+                    sink.close()
     finally:
-        if worker is not None:
-            worker.close()  # after parking: the rig is at rest before the cueing stops
-            if off is not None:
-                stats.cueing_worker = off.summary()
-                stats.cueing_fallbacks = off.fallbacks
+        stage.close()  # after parking: the rig is at rest before a cueing worker stops
+        stats.stage = stage.summary()
     if failure is not None:
         raise failure
     return stats
+
+
+def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, timeout, stop_when_source_ends,
+         on_tick, on_event, clock) -> BaseException | None:  # fmt: skip
+    """The loop itself (see the module docstring); returns the error that made it park, if any."""
+    dt = 1.0 / rate_hz
+    gap, late_after = MIN_GAP_PERIODS * dt, LATE_PERIODS * dt
+    model = stage.safety_model
+    last: TelemetrySample | None = None
+    last_rx = -math.inf
+    park_requested = estop = False
+    estop_until = math.inf
+    parked_ticks = at_rest_ticks = 0
+    failure: BaseException | None = None
+    previous_safe: np.ndarray | None = None
+    active_fault: str | None = None
+    tell = on_event or (lambda message: None)
+    start = stats.clock_start = clock()
+    k, deadline = 0, start
+    prev = None
+    next_report = start + DISPLAY_INTERVAL_S
+    while True:
+        now = clock()
+        lateness = now - deadline
+        stats.lateness.add(lateness)
+        if lateness > late_after:
+            stats.late_ticks += 1
+        if prev is None:
+            h = dt
+        else:
+            h = now - prev
+            stats.periods.add(h)
+            stats.jitter.add(abs(h - dt))
+        prev = now
+        sample, telemetry_ok, paused = None, False, False
+        if failure is None:
+            try:
+                sample = source.poll(now)
+                if sample is not None and not plausible(sample):
+                    stats.implausible += 1
+                    why = (plausibility.reason(sample) or "implausible").split(" ", 1)[0]
+                    stats.implausible_reasons[why] = stats.implausible_reasons.get(why, 0) + 1
+                    sample = None
+                if sample is not None:
+                    last, last_rx = sample, sample.received_at
+                    stats.samples_used += 1
+                # Judged after the poll: a poll that took long, or one that found only garbage, ages the telemetry.
+                telemetry_ok = last is not None and (clock() - last_rx) <= timeout
+                paused = bool(last.paused) if telemetry_ok and last.paused is not None else False
+            except Exception as err:  # noqa: BLE001 - anything upstream: park first, re-raise after
+                failure, sample = err, None
+                stats.exit_reason, park_requested = f"error: {err}", True
+        if interrupt.count >= 2 and not estop:
+            estop, estop_until = True, now + _estop_bound(model, dt)
+            stats.exit_reason, stats.estopped = ESTOP_REASON, True
+            tell("second interrupt: park aborted; e-stop: braking every actuator at its limit to a hold")
+        if not park_requested and not estop:
+            reason = _stop_reason(interrupt, duration_s, now - start, source, stop_when_source_ends)
+            if reason:
+                stats.exit_reason, park_requested = reason, True
+        try:
+            safe, status = stage.tick(now, h, sample, telemetry_ok, paused, park_requested, estop, False)
+        except Exception as err:  # noqa: BLE001 - a failing stage: park through its safety stage, re-raise after
+            if failure is None:
+                failure = err
+                stats.exit_reason = f"error: {err}"
+            park_requested = True
+            safe, status = stage.tick(now, h, None, False, False, True, estop, False)
+        measured = None if feedback is None else feedback.poll(now)
+        out = stage.output(now, safe, h, measured)
+        _write(sink, now - start, out, stage, safe)
+        if sample is not None:
+            stats.latencies.add(clock() - sample.received_at)
+        if feedback is not None:
+            fault = feedback.check(now, safe, h)
+            if fault is not None and fault != active_fault:  # counted once per onset
+                stats.feedback_faults[fault] = stats.feedback_faults.get(fault, 0) + 1
+            active_fault = fault
+            if fault is not None:
+                if fault == "feedback lost" and not (park_requested or estop):
+                    park_requested, stats.exit_reason = True, f"feedback: {fault}"
+                    tell(f"feedback: {fault}: parking")
+                elif fault != "feedback lost" and not estop:
+                    estop, estop_until, stats.estopped = True, now + _estop_bound(model, dt), True
+                    stats.exit_reason = f"feedback: {fault}: e-stop"
+                    tell(f"feedback: {fault}: e-stop: braking every actuator at its limit to a hold")
+        stats.ticks += 1
+        mode = status.mode_name
+        stats.modes[mode] = stats.modes.get(mode, 0) + 1
+        for flag in status.flag_names:
+            stats.flags[flag] = stats.flags.get(flag, 0) + 1
+        if estop:
+            still = previous_safe is not None and np.array_equal(safe, previous_safe)
+            at_rest_ticks = at_rest_ticks + 1 if still else 0
+            if at_rest_ticks >= AT_REST_TICKS or now >= estop_until:
+                break
+        elif park_requested and status.parked:
+            parked_ticks += 1
+            if parked_ticks >= PARKED_TICKS_TO_STOP:
+                stats.parked = True
+                break
+        previous_safe = safe.copy()
+        if on_tick is not None and now >= next_report and failure is None:
+            next_report = now + DISPLAY_INTERVAL_S
+            stats.source = dict(source.stats)
+            stats.stage = stage.summary()
+            on_tick(stats, now - start)
+        end = clock()
+        stats.work.add(end - now)
+        # The next deadline: the first grid point at least half a period from now, never the one just missed.
+        k_next = max(k + 1, math.ceil((end + gap - start) / dt))
+        stats.missed_ticks += k_next - k - 1
+        k = k_next
+        deadline = start + k * dt
+        sleep_until(deadline, clock)
+    return failure
+
+
+def _write(sink: Sink, t: float, out: np.ndarray, stage: RigStage, safe: np.ndarray) -> None:
+    """One tick to the sinks: frame sinks get ``out``; a sink taking records (file) gets ``stage.record``."""
+    write_record = getattr(sink, "write_record", None)
+    if write_record is None:
+        sink.write(t, out)
+    else:
+        write_record(t, out, stage.record(safe, out))
 
 
 def _stop_reason(interrupt, duration_s, elapsed, source, stop_when_source_ends) -> str:

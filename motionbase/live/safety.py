@@ -542,6 +542,12 @@ def _step_kernel(
     return mode | (flags << 8)
 
 
+#: The step kernel under its public name, for compiled callers outside this module (the live loop's fused tick,
+#: :mod:`motionbase.live.classical_tick`): ``step_kernel(model.table, model.params, state, cmd, dt, telemetry_ok,
+#: paused, request_park, estop, reset, new_state, out) -> mode | flags << 8``; allocates nothing.
+step_kernel = _step_kernel
+
+
 @njit(cache=True)
 def _step(table, params, state, cmd, dt, telemetry_ok, paused, request_park, estop, reset):
     new_state = np.empty_like(state)

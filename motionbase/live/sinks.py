@@ -1,236 +1,140 @@
-"""Actuator sinks: where the safe actuator commands go.
+r"""Actuator sinks: where the safe actuator commands go.
 
-A sink takes the lengths that left the safety stage (:mod:`motionbase.live.safety`)
-and hands them to a motion controller:
+A sink takes the setpoints that left the safety stage (:mod:`motionbase.live.safety`)
+and hands them to a motion controller; the bytes of a frame are
+:mod:`motionbase.live.frames`' business (templates, byte tokens, bit depths,
+encodings), the transports are this module's:
 
 :class:`UdpSink`
     One datagram per frame (127.0.0.1 by default).
 :class:`SerialSink`
     A serial line through pyserial (any ``serial.serial_for_url`` URL:
-    ``/dev/ttyUSB0``, ``COM3``, ``socket://host:port``, ``loop://`` for tests).
+    ``/dev/ttyUSB0``, ``COM3``, ``socket://host:port``, ``loop://`` for tests),
+    with a ``startup_delay`` for boards that reset when the port opens.
 :class:`LogFileSink`
-    A CSV file of ``t,length_1,…,length_n`` lines (s, m) for later analysis.
+    A CSV file of ``t,<column>,…`` lines (s, SI) for later analysis.
+:class:`SinkGroup`
+    Several sinks as one: each frame sink renders only its template's
+    actuators (two SMC3 boards on one 6-DOF rig), a file sink logs everything.
 
-Controllers count, they do not measure: each actuator's value is mapped
-linearly onto the controller's count range through the rig's limits
-(:class:`ActuatorRange`): ``min_length → 0``, ``max_length → 2^bits − 1``,
-rounded to the nearest count.
+:func:`open_sinks` builds them from their names:
 
-Frame formats
+``udp://HOST:PORT?format=TEMPLATE&bits=N&encoding=E&pad=P&byteorder=B&start=S&stop=S&preset=NAME&axes=4-6``
+    frames over UDP.  Without ``format`` or ``preset``: one byte per actuator.
+``serial://DEVICE?baud=B&startup_delay=S&preset=NAME&...``
+    the same over a serial port (``serial:///dev/ttyUSB0``, ``serial://COM3``,
+    ``serial://loop://``).
+``file:PATH`` or ``file:PATH?force=1``
+    a log, one line per tick (``PATH`` is taken as typed, up to a ``?``).
+
+The query is read by :func:`motionbase.live.urls.split_options`: nothing is
+percent-decoded, ``+`` and ``#`` are ordinary characters, so a SimTools string
+pastes as it is; ``format=@path`` reads it from a file instead.
+
+Board presets
 -------------
-A :class:`FrameFormat` renders the counts in the style of SimTools' and FlyPT
-Mover's output strings: a template with the placeholder ``<AxisNa>`` for
-actuator N (1-based), e.g. ``"A<Axis1a>B<Axis2a>C<Axis3a>\\n"``, a bit depth
-(8, 10, 12, 16 — any 1 to 16), and an encoding of each value:
+``preset=NAME`` loads ``motionbase/presets/boards/NAME.toml`` (template, bits,
+encoding, start, stop, baud, startup_delay); options given in the URL
+override it.  ``preset=smc3`` is one SMC3 board (3 motors); ``axes=4-6``
+puts a preset's actuators 1-3 on the rig's actuators 4-6, so a 6-DOF rig on
+two SMC3 boards is ``--sink serial:///dev/ttyUSB0?preset=smc3 --sink
+serial:///dev/ttyUSB1?preset=smc3&axes=4-6``.
 
-``decimal``
-    ASCII digits (``pad`` gives a zero-padded width);
-``hex``
-    ASCII upper-case hex, zero-padded to ``ceil(bits/4)`` digits;
-``binary``
-    raw bytes: one for ``bits ≤ 8``, else two, most significant first
-    (``byteorder="little"`` for the other way).
+Serial start-up
+---------------
+Opening the port of an Arduino UNO (SMC3's board) pulses DTR, which resets
+it; its bootloader then listens for ~1-2 s and the sketch's ``setup()`` runs
+after that, so a start string sent at once is lost.  ``startup_delay=S``
+waits S seconds after opening (before the loop's first deadline), discards
+what the board printed while it booted, then sends the start string.
 
-Start and stop strings are sent once when the sink opens and closes.  Text
-written in a config file may use the escapes ``\\n``, ``\\r``, ``\\t``,
-``\\\\`` and ``\\xNN`` (:func:`unescape`).  Paper 001's rig takes one unsigned
-byte (0–255) per axis and nothing else: :func:`byte_per_axis`.
+Log files
+---------
+``file:PATH`` never truncates an existing file: an existing ``PATH`` is refused
+(:class:`motionbase.errors.ConfigError`) unless ``force`` (``?force=1``, or
+``open_sinks(..., force=True)``).  With ``force`` the log is written to a new
+hidden file next to ``PATH`` that replaces ``PATH`` when the first row is written,
+so a run that fails to start leaves the old file byte for byte as it was.
+Rows are buffered and written ``flush_every`` (16) at a time, each batch in one
+``write()`` of whole lines: a SIGKILL loses at most the last 15 rows and never
+leaves a partial line.
+
+Counting
+--------
+Every sink counts ``frames_written`` and ``frames_dropped`` (a frame that could
+not go out: a full socket buffer, a serial write timeout); :meth:`Sink.stats`
+reports them per sink, with ``all_dropped`` when not one frame got out.  A UDP
+port 0 is refused when the sink is named.
 """
 
 from __future__ import annotations
 
-import math
-import re
+import os
 import socket
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+import tempfile
+import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
-from urllib.parse import parse_qs, urlparse
+from urllib.parse import urlparse
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from motionbase.errors import ConfigError, DataError
-from motionbase.live.urls import host_port, query_float
-from motionbase.platform.rig import StewartRig
+from motionbase.live.frames import (
+    FRAME_KEYS,
+    ActuatorRange,
+    BoardPreset,
+    FrameFormat,
+    FrameRenderer,
+    byte_per_axis,
+    frame_from_options,
+    load_board_preset,
+    render_frame,
+    unescape,
+)
+from motionbase.live.urls import host_port, option_float, split_options
 
-if TYPE_CHECKING:  # annotations only: a rotary rig is read by duck typing
+if TYPE_CHECKING:  # annotations only
+    from motionbase.platform.rig import StewartRig
     from motionbase.rotary.rig import RotaryRig
 
-ENCODINGS = ("decimal", "hex", "binary")
-_PLACEHOLDER = re.compile(r"<Axis(\d+)a>")
-_ANY_TAG = re.compile(r"<Axis[^>]*>")
-_ESCAPE = re.compile(r"\\(x[0-9A-Fa-f]{2}|[nrt\\])")
+__all__ = [
+    "ActuatorRange",
+    "FrameFormat",
+    "FrameRenderer",
+    "LogFileSink",
+    "SerialSink",
+    "Sink",
+    "SinkGroup",
+    "UdpSink",
+    "byte_per_axis",
+    "open_sink",
+    "open_sinks",
+    "read_actuator_log",
+    "render_frame",
+    "unescape",
+]
 
-
-def unescape(text: str) -> str:
-    r"""Resolve ``\n``, ``\r``, ``\t``, ``\\`` and ``\xNN`` in text typed into a config file."""
-
-    def one(match: re.Match) -> str:
-        code = match.group(1)
-        return {"n": "\n", "r": "\r", "t": "\t", "\\": "\\"}.get(code) or chr(int(code[1:], 16))
-
-    return _ESCAPE.sub(one, text)
-
-
-def _latin1(text: str, field_name: str) -> bytes:
-    try:
-        return text.encode("latin-1")
-    except UnicodeEncodeError:
-        raise ConfigError(f"{field_name}: only characters 0-255 can be sent to a controller") from None
-
-
-@dataclass(frozen=True, eq=False)
-class ActuatorRange:
-    """Per-actuator value range mapped onto the controller's counts (SI units)."""
-
-    minimum: np.ndarray
-    maximum: np.ndarray
-
-    def __post_init__(self) -> None:
-        lo = np.array(self.minimum, dtype=float).reshape(-1)
-        hi = np.array(self.maximum, dtype=float).reshape(-1)
-        if lo.shape != hi.shape or lo.size == 0:
-            raise ConfigError("actuator range: minimum and maximum need the same, non-zero length")
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise ConfigError("actuator range: minimum must be finite and below a finite maximum")
-        lo.setflags(write=False)
-        hi.setflags(write=False)
-        object.__setattr__(self, "minimum", lo)
-        object.__setattr__(self, "maximum", hi)
-
-    @classmethod
-    def from_rig(cls, rig: StewartRig | RotaryRig) -> ActuatorRange:
-        """Lengths ``[min_length, max_length]`` of a Stewart rig, angles of a rotary rig (rad)."""
-        if getattr(rig, "kind", None) == "stewart":
-            return cls(rig.limits.min_length, rig.limits.max_length)
-        if getattr(rig, "kind", None) == "rotary":
-            return cls([a.min_angle for a in rig.axes], [a.max_angle for a in rig.axes])
-        raise ConfigError(f"actuator range: cannot read limits from {rig!r}")
-
-    @property
-    def n_actuators(self) -> int:
-        return int(self.minimum.shape[0])
-
-    def to_counts(self, values: ArrayLike, bits: int) -> np.ndarray:
-        """Counts ``round((x − min)/(max − min) · (2^bits − 1))``, clipped to ``[0, 2^bits − 1]``.
-
-        ``values`` has shape ``(..., n)``.
-
-        Raises
-        ------
-        DataError
-            Wrong number of values, or a non-finite one (the safety stage never sends one).
-        """
-        x = np.asarray(values, dtype=float)
-        if x.shape[-1:] != self.minimum.shape:
-            raise DataError(f"sink: expected {self.n_actuators} actuator values, got shape {x.shape}")
-        if not np.all(np.isfinite(x)):
-            bad = np.argwhere(~np.isfinite(x))[0]
-            raise DataError(f"sink: actuator {int(bad[-1]) + 1} value is {x[tuple(bad)]}; refusing to send it")
-        top = (1 << _check_bits(bits)) - 1
-        scaled = (x - self.minimum) / (self.maximum - self.minimum) * top
-        return np.clip(np.rint(scaled), 0, top).astype(np.int64)
-
-    def from_counts(self, counts: ArrayLike, bits: int) -> np.ndarray:
-        """Values at the given counts (the inverse of :meth:`to_counts` up to rounding)."""
-        top = (1 << _check_bits(bits)) - 1
-        return self.minimum + np.asarray(counts, dtype=float) / top * (self.maximum - self.minimum)
-
-
-def _check_bits(bits: int) -> int:
-    if not isinstance(bits, (int, np.integer)) or not 1 <= bits <= 16:
-        raise ConfigError(f"bits must be an integer 1-16 (8, 10, 12 or 16 usually), got {bits!r}")
-    return int(bits)
-
-
-@dataclass(frozen=True)
-class FrameFormat:
-    """A controller's frame: template, bit depth, value encoding, start and stop strings."""
-
-    template: str
-    bits: int = 8
-    encoding: str = "decimal"
-    pad: int = 0
-    byteorder: str = "big"
-    start: str = ""
-    stop: str = ""
-    _segments: tuple = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        _check_bits(self.bits)
-        if self.encoding not in ENCODINGS:
-            raise ConfigError(f"frame encoding must be one of {', '.join(ENCODINGS)}, got {self.encoding!r}")
-        if self.byteorder not in ("big", "little"):
-            raise ConfigError(f"frame byteorder must be 'big' or 'little', got {self.byteorder!r}")
-        if not isinstance(self.pad, int) or not 0 <= self.pad <= 10:
-            raise ConfigError(f"frame pad must be an integer 0-10, got {self.pad!r}")
-        segments, pos = [], 0
-        for match in _ANY_TAG.finditer(self.template):
-            ok = _PLACEHOLDER.fullmatch(match.group(0))
-            if ok is None or int(ok.group(1)) < 1:
-                raise ConfigError(
-                    f"frame template: unknown placeholder {match.group(0)!r} (use <Axis1a>, <Axis2a>, ...)"
-                )
-            segments.append(_latin1(self.template[pos : match.start()], "frame template"))
-            segments.append(int(ok.group(1)) - 1)
-            pos = match.end()
-        segments.append(_latin1(self.template[pos:], "frame template"))
-        if not any(isinstance(s, int) for s in segments):
-            raise ConfigError("frame template has no <AxisNa> placeholder")
-        _latin1(self.start, "frame start")
-        _latin1(self.stop, "frame stop")
-        object.__setattr__(self, "_segments", tuple(s for s in segments if s != b""))
-
-    @property
-    def axes_used(self) -> int:
-        """Highest actuator number in the template."""
-        return max(s for s in self._segments if isinstance(s, int)) + 1
-
-    def _value(self, count: int) -> bytes:
-        if self.encoding == "decimal":
-            return str(count).zfill(self.pad).encode("ascii")
-        if self.encoding == "hex":
-            return format(count, "X").zfill(math.ceil(self.bits / 4)).encode("ascii")
-        return count.to_bytes(1 if self.bits <= 8 else 2, self.byteorder)
-
-    def render(self, counts: Iterable[int]) -> bytes:
-        """The frame for integer ``counts`` (one per actuator, already in range)."""
-        counts = [int(c) for c in counts]
-        if len(counts) < self.axes_used:
-            raise DataError(f"frame needs {self.axes_used} actuator values, got {len(counts)}")
-        return b"".join(s if isinstance(s, bytes) else self._value(counts[s]) for s in self._segments)
-
-    @property
-    def start_bytes(self) -> bytes:
-        return self.start.encode("latin-1")
-
-    @property
-    def stop_bytes(self) -> bytes:
-        return self.stop.encode("latin-1")
-
-
-def byte_per_axis(n_axes: int) -> FrameFormat:
-    """Paper 001's controller input: one unsigned byte (0–255) per axis, nothing else."""
-    if not isinstance(n_axes, int) or n_axes < 1:
-        raise ConfigError(f"byte_per_axis needs a positive number of axes, got {n_axes!r}")
-    return FrameFormat("".join(f"<Axis{k}a>" for k in range(1, n_axes + 1)), bits=8, encoding="binary")
-
-
-def render_frame(frame: FrameFormat, actuator_range: ActuatorRange, values: ArrayLike) -> bytes:
-    """Actuator values (m or rad) → the frame's bytes."""
-    return frame.render(actuator_range.to_counts(values, frame.bits))
-
-
-# ----------------------------------------------------------------------------- sinks
+_UDP_KEYS = FRAME_KEYS
+_SERIAL_KEYS = (*FRAME_KEYS, "baud", "startup_delay", "write_timeout")
+_FILE_KEYS = ("force",)
+_FLOAT64 = np.dtype(np.float64)
 
 
 class Sink:
-    """Base: ``open()``, ``write(t, values)`` per sample, ``close()``; a context manager."""
+    """Base: ``open()``, ``write(t, values)`` per sample, ``close()``; a context manager.
+
+    ``write_record(t, values, row)`` is what the loop calls when it has a file
+    row besides the frame values (a rotary rig logs angles and signals); frame
+    sinks send ``values``, a file sink writes ``row``.
+    """
 
     frames_written: int = 0
     frames_dropped: int = 0
+    kind: str = "sink"
+    name: str = ""
 
     def open(self) -> None:
         pass
@@ -238,8 +142,21 @@ class Sink:
     def write(self, t: float, values: ArrayLike) -> None:
         raise NotImplementedError
 
+    def write_record(self, t: float, values: ArrayLike, row: ArrayLike) -> None:
+        self.write(t, values)
+
     def close(self) -> None:
         pass
+
+    def stats(self) -> dict:
+        """``{"sink", "kind", "frames_written", "frames_dropped", "all_dropped"}``."""
+        return {
+            "sink": self.name,
+            "kind": self.kind,
+            "frames_written": int(self.frames_written),
+            "frames_dropped": int(self.frames_dropped),
+            "all_dropped": self.frames_written == 0 and self.frames_dropped > 0,
+        }
 
     def __enter__(self):
         self.open()
@@ -249,40 +166,83 @@ class Sink:
         self.close()
 
 
-class UdpSink(Sink):
-    """Frames as UDP datagrams to ``address`` (default 127.0.0.1)."""
+def _check_axes(frame: FrameFormat, actuator_range: ActuatorRange) -> None:
+    if frame.axes_used > actuator_range.n_actuators:
+        raise ConfigError(
+            f"sink: frame template uses <Axis{frame.axes_used}a> but the rig has {actuator_range.n_actuators} actuators"
+        )
 
-    def __init__(self, frame: FrameFormat, actuator_range: ActuatorRange, port: int, host: str = "127.0.0.1") -> None:
+
+class _FrameSink(Sink):
+    """A sink that renders frames: the frame, the range, the counters."""
+
+    def __init__(self, frame: FrameFormat, actuator_range: ActuatorRange) -> None:
         _check_axes(frame, actuator_range)
         self.frame, self.range = frame, actuator_range
-        self.address = (host, int(port))
+        self._render = FrameRenderer(frame, actuator_range)  # the per-tick work, prepared once
         self.frames_written = self.frames_dropped = 0
+
+    def _send(self, data: bytes) -> bool:
+        raise NotImplementedError
+
+    def _is_open(self) -> bool:
+        raise NotImplementedError
+
+    def write(self, t: float, values: ArrayLike) -> None:
+        if not self._is_open():
+            self.open()
+        if self._send(self._render(values)):
+            self.frames_written += 1
+        else:
+            self.frames_dropped += 1
+
+    def stats(self) -> dict:
+        return {**super().stats(), "axes": list(self.frame.axes)}
+
+
+class UdpSink(_FrameSink):
+    """Frames as UDP datagrams to ``host:port`` (default 127.0.0.1).
+
+    Raises
+    ------
+    ConfigError
+        Port 0 or outside 1-65535, or a host that does not resolve.
+    """
+
+    kind = "udp"
+
+    def __init__(self, frame: FrameFormat, actuator_range: ActuatorRange, port: int, host: str = "127.0.0.1") -> None:
+        super().__init__(frame, actuator_range)
+        port = int(port)
+        if not 1 <= port <= 65535:
+            raise ConfigError(f"sink: UDP port must be 1-65535, got {port} (frames to port {port} go nowhere)")
+        self.address = (host, port)
+        self.name = f"udp://{host}:{port}"
         self._sock: socket.socket | None = None
+        try:  # resolve once here, not in every sendto
+            self._target = (socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0], port)
+        except OSError as err:
+            raise ConfigError(f"sink: UDP host {host!r} does not resolve: {err}") from None
+
+    def _is_open(self) -> bool:
+        return self._sock is not None
 
     def open(self) -> None:
-        if self._sock is None:
-            self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._sock.setblocking(False)
-            if self.frame.start:
-                self._send(self.frame.start_bytes)
+        if self._sock is not None:
+            return
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+        if self.frame.start:
+            self._send(self.frame.start_bytes)
 
     def _send(self, data: bytes) -> bool:
         try:
-            self._sock.sendto(data, self.address)
+            self._sock.sendto(data, self._target)
             return True
         except (BlockingIOError, InterruptedError, ConnectionRefusedError, ConnectionResetError):
             return False
         except OSError as err:
-            raise ConfigError(f"UDP sink {self.address[0]}:{self.address[1]}: {err}") from None
-
-    def write(self, t: float, values: ArrayLike) -> None:
-        if self._sock is None:
-            self.open()
-        data = render_frame(self.frame, self.range, values)
-        if self._send(data):
-            self.frames_written += 1
-        else:
-            self.frames_dropped += 1
+            raise ConfigError(f"sink: UDP {self.address[0]}:{self.address[1]}: {err}") from None
 
     def close(self) -> None:
         if self._sock is not None:
@@ -292,17 +252,22 @@ class UdpSink(Sink):
             self._sock = None
 
 
-class SerialSink(Sink):
+class SerialSink(_FrameSink):
     """Frames written to a serial port (pyserial URL: a device, ``socket://``, ``loop://``).
 
     ``write_timeout`` bounds how long a frame may block the loop; a frame that
     does not go out in time is dropped and counted (``frames_dropped``).
+    ``startup_delay`` (s) is waited after opening, before the start string, for
+    boards that reset when the port opens (module docstring); input the board
+    sent meanwhile is discarded.
 
     Raises
     ------
     ConfigError
         The port cannot be opened.
     """
+
+    kind = "serial"
 
     def __init__(
         self,
@@ -311,12 +276,23 @@ class SerialSink(Sink):
         url: str,
         baudrate: int = 115200,
         write_timeout: float = 0.02,
+        startup_delay: float = 0.0,
     ) -> None:
-        _check_axes(frame, actuator_range)
-        self.frame, self.range = frame, actuator_range
+        super().__init__(frame, actuator_range)
+        if not 0 <= float(startup_delay) <= 30:
+            raise ConfigError(f"sink: startup_delay must be 0-30 s, got {startup_delay!r}")
+        if int(baudrate) <= 0:
+            raise ConfigError(f"sink: baud must be positive, got {baudrate!r}")
+        if not 0 < float(write_timeout) <= 1:
+            raise ConfigError(f"sink: write_timeout must be in (0, 1] s, got {write_timeout!r}")
         self.url, self.baudrate, self.write_timeout = url, int(baudrate), float(write_timeout)
-        self.frames_written = self.frames_dropped = 0
+        self.startup_delay = float(startup_delay)
+        self.name = f"serial://{url}"
         self.port = None
+        self._timeout_error: type[Exception] | tuple = ()  # catches nothing until open() sets it
+
+    def _is_open(self) -> bool:
+        return self.port is not None
 
     def open(self) -> None:
         if self.port is not None:
@@ -327,75 +303,178 @@ class SerialSink(Sink):
             self.port = serial.serial_for_url(
                 self.url, baudrate=self.baudrate, timeout=0, write_timeout=self.write_timeout
             )
-        except (serial.SerialException, ValueError) as err:
-            raise ConfigError(f"serial sink: cannot open {self.url!r}: {err}") from None
+        except (serial.SerialException, ValueError, OSError) as err:
+            raise ConfigError(f"sink: serial: cannot open {self.url!r}: {err}") from None
+        self._timeout_error = serial.SerialTimeoutException
+        if self.startup_delay > 0:
+            time.sleep(self.startup_delay)
+            self.port.reset_input_buffer()
         if self.frame.start:
             self._send(self.frame.start_bytes)
 
     def _send(self, data: bytes) -> bool:
-        import serial
-
         try:
             return self.port.write(data) == len(data)
-        except serial.SerialTimeoutException:
+        except self._timeout_error:  # serial.SerialTimeoutException, looked up once in open()
             return False
 
-    def write(self, t: float, values: ArrayLike) -> None:
-        if self.port is None:
-            self.open()
-        if self._send(render_frame(self.frame, self.range, values)):
-            self.frames_written += 1
-        else:
-            self.frames_dropped += 1
+    def close(self, drain_s: float = 0.25) -> None:
+        """Send the stop string, give the output up to ``drain_s`` to go out, discard the rest, close.
 
-    def close(self) -> None:
-        if self.port is not None:
+        Never blocks longer: a stalled board (nobody reading, flow control held) cannot hang the exit.
+        """
+        if self.port is None:
+            return
+        try:
             if self.frame.stop:
                 self._send(self.frame.stop_bytes)
-                self.port.flush()
+            self._drain(drain_s)
+        finally:
             self.port.close()
             self.port = None
 
+    def _drain(self, limit_s: float) -> None:
+        import serial
+
+        deadline = time.monotonic() + limit_s
+        try:
+            while self.port.out_waiting and time.monotonic() < deadline:
+                time.sleep(0.005)
+            if self.port.out_waiting:
+                self.port.reset_output_buffer()  # else close() waits for it (up to the driver's closing_wait)
+        except (AttributeError, NotImplementedError, OSError, serial.SerialException):
+            pass
+
 
 class LogFileSink(Sink):
-    """CSV of ``t,length_1,…,length_n`` (s, m), one line per sample, shortest round-trip floats."""
+    """CSV of ``t,<columns>`` (s, SI), one line per sample, shortest round-trip floats.
 
-    def __init__(self, path: str | Path, n_actuators: int, column_prefix: str = "length") -> None:
-        if not isinstance(n_actuators, int) or n_actuators < 1:
-            raise ConfigError(f"log sink needs a positive number of actuators, got {n_actuators!r}")
-        self.path, self.n_actuators, self.column_prefix = Path(path), n_actuators, column_prefix
+    Parameters
+    ----------
+    path
+        The log; an existing file is refused unless ``force`` (module docstring).
+    n_actuators
+        Columns ``{column_prefix}_1 … _n`` when ``columns`` is not given.
+    columns
+        Column names after ``t`` (a rig stage's ``record_columns``).
+    force
+        Replace an existing ``path`` once the first row is written.
+    flush_every
+        Rows per write (whole lines; a SIGKILL loses at most ``flush_every − 1``).
+
+    Raises
+    ------
+    ConfigError
+        ``path`` exists and not ``force``, its folder does not exist, or it cannot be written.
+    """
+
+    kind = "file"
+
+    def __init__(
+        self,
+        path: str | Path,
+        n_actuators: int | None = None,
+        column_prefix: str = "length",
+        *,
+        columns: Sequence[str] | None = None,
+        force: bool = False,
+        flush_every: int = 16,
+    ) -> None:
+        if columns is None:
+            if isinstance(n_actuators, bool) or not isinstance(n_actuators, int) or n_actuators < 1:
+                raise ConfigError(f"log sink needs a positive number of actuators, got {n_actuators!r}")
+            columns = [f"{column_prefix}_{k}" for k in range(1, n_actuators + 1)]
+        columns = [str(c) for c in columns]
+        if not columns or any(not c or "," in c or "\n" in c for c in columns) or "t" in columns:
+            raise ConfigError(f"sink: log columns must be non-empty names without ',' (and not 't'), got {columns}")
+        if isinstance(flush_every, bool) or not isinstance(flush_every, int) or flush_every < 1:
+            raise ConfigError(f"sink: flush_every must be a positive integer, got {flush_every!r}")
+        self.path, self.columns, self.force, self.flush_every = Path(path), columns, bool(force), flush_every
+        self.n_actuators = len(columns)
+        self.name = f"file:{self.path}"
         self.frames_written = self.frames_dropped = 0
-        self._file = None
+        self._check_path()
+        self._fd: int | None = None
+        self._pending: list[str] = []
+        self._temp: Path | None = None
+        self._row = "%r," * len(columns) + "%r\n"  # %r of a Python float: its shortest round-trip repr
+
+    def _check_path(self) -> None:
+        if self.path.is_dir():
+            raise ConfigError(f"sink: file:{self.path} is a folder")
+        if self.path.exists() and not self.force:
+            raise ConfigError(
+                f"sink: file:{self.path} exists; refusing to overwrite it (use file:{self.path}?force=1 to replace it)"
+            )
+        parent = self.path.parent
+        if not parent.is_dir():
+            raise ConfigError(f"sink: file:{self.path}: folder {parent} does not exist")
 
     @property
     def header(self) -> str:
-        return ",".join(["t"] + [f"{self.column_prefix}_{k}" for k in range(1, self.n_actuators + 1)])
+        return ",".join(["t", *self.columns])
 
     def open(self) -> None:
-        if self._file is None:
-            try:
-                self._file = open(self.path, "w", encoding="ascii", newline="\n")
-            except OSError as err:
-                raise ConfigError(f"log sink: cannot write {self.path}: {err}") from None
-            self._file.write(self.header + "\n")
+        if self._fd is not None:
+            return
+        self._check_path()
+        try:
+            if self.path.exists():  # force: a new file, moved over the old one at the first row
+                fd, temp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent)
+                self._fd, self._temp = fd, Path(temp)
+            else:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            raise ConfigError(f"sink: file:{self.path} appeared while opening; refusing to overwrite it") from None
+        except OSError as err:
+            raise ConfigError(f"sink: cannot write {self.path}: {err}") from None
+        self._write_all(self.header + "\n")
+
+    def _write_all(self, text: str) -> None:
+        data = memoryview(text.encode("ascii"))
+        while data:
+            data = data[os.write(self._fd, data) :]
+
+    def _flush(self) -> None:
+        if self._pending:
+            if self._temp is not None:
+                os.replace(self._temp, self.path)
+                self._temp = None
+            self._write_all("".join(self._pending))
+            self._pending.clear()
 
     def write(self, t: float, values: ArrayLike) -> None:
-        if self._file is None:
+        if self._fd is None:
             self.open()
-        x = np.asarray(values, dtype=float).reshape(-1)
-        if x.shape != (self.n_actuators,):
-            raise DataError(f"log sink: expected {self.n_actuators} values, got {x.shape}")
-        self._file.write(",".join(repr(float(v)) for v in (t, *x)) + "\n")
+        if values.__class__ is np.ndarray and values.dtype is _FLOAT64 and values.ndim == 1:
+            xs = values.tolist()  # Python floats: repr, not NumPy's
+        else:
+            xs = np.asarray(values, dtype=float).reshape(-1).tolist()
+        if len(xs) != self.n_actuators:
+            raise DataError(f"log sink: expected {self.n_actuators} values ({self.header}), got ({len(xs)},)")
+        self._pending.append(self._row % (float(t), *xs))
         self.frames_written += 1
+        if len(self._pending) >= self.flush_every or self._temp is not None:
+            self._flush()
+
+    def write_record(self, t: float, values: ArrayLike, row: ArrayLike) -> None:
+        self.write(t, row)
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        if self._fd is None:
+            return
+        try:
+            self._flush()
+        finally:
+            os.close(self._fd)
+            self._fd = None
+            if self._temp is not None:  # no row written: the old file stays as it was
+                self._temp.unlink(missing_ok=True)
+                self._temp = None
 
 
 def read_actuator_log(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """``(t (N,), values (N, n))`` from a :class:`LogFileSink` file.
+    """``(t (N,), values (N, n))`` from a :class:`LogFileSink` file (any columns after ``t``).
 
     Raises
     ------
@@ -423,63 +502,181 @@ def read_actuator_log(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0].copy(), data[:, 1:].copy()
 
 
-def _check_axes(frame: FrameFormat, actuator_range: ActuatorRange) -> None:
-    if frame.axes_used > actuator_range.n_actuators:
-        raise ConfigError(
-            f"frame template uses <Axis{frame.axes_used}a> but the rig has {actuator_range.n_actuators} actuators"
-        )
+class SinkGroup(Sink):
+    """Several sinks as one: opened in order (closed again if one fails), written to each, closed in reverse.
+
+    ``frames_written`` counts the ticks every sink took, ``frames_dropped`` the
+    ticks at least one of them dropped; :meth:`stats` has each sink's own counts.
+    """
+
+    kind = "group"
+
+    def __init__(self, sinks: Sequence[Sink]) -> None:
+        if not sinks:
+            raise ConfigError("sink: needs at least one sink")
+        self.sinks = list(sinks)
+        self.name = " ".join(s.name for s in self.sinks)
+        self.frames_written = self.frames_dropped = 0
+
+    def open(self) -> None:
+        opened = []
+        try:
+            for s in self.sinks:
+                s.open()
+                opened.append(s)
+        except BaseException:
+            for s in reversed(opened):
+                s.close()
+            raise
+
+    def write(self, t: float, values: ArrayLike) -> None:
+        dropped = False
+        for s in self.sinks:
+            before = s.frames_dropped
+            s.write(t, values)
+            dropped = dropped or s.frames_dropped != before
+        if dropped:
+            self.frames_dropped += 1
+        else:
+            self.frames_written += 1
+
+    def write_record(self, t: float, values: ArrayLike, row: ArrayLike) -> None:
+        dropped = False
+        for s in self.sinks:
+            before = s.frames_dropped
+            s.write_record(t, values, row)
+            dropped = dropped or s.frames_dropped != before
+        if dropped:
+            self.frames_dropped += 1
+        else:
+            self.frames_written += 1
+
+    def close(self) -> None:
+        first: BaseException | None = None
+        for s in reversed(self.sinks):
+            try:
+                s.close()
+            except Exception as err:  # noqa: BLE001 - close the others, then report
+                first = first or err
+        if first is not None:
+            raise first
+
+    def stats(self) -> dict:
+        return {**super().stats(), "sinks": [s.stats() for s in self.sinks]}
 
 
 # ----------------------------------------------------------------------------- sinks by name
 
 
-def _frame_from_query(query: dict, n: int) -> FrameFormat:
-    if "format" not in query:
-        return byte_per_axis(n)
-    bits = int(query_float(query, "bits", 8, "sink"))
-    encoding = query.get("encoding", ["decimal"])[-1]
-    return FrameFormat(
-        unescape(query["format"][-1]),
-        bits=bits,
-        encoding=encoding,
-        start=unescape(query.get("start", [""])[-1]),
-        stop=unescape(query.get("stop", [""])[-1]),
+def _flag(options: dict[str, str], key: str) -> bool:
+    value = options.get(key, "0").lower()
+    if value in ("1", "true", "yes"):
+        return True
+    if value in ("0", "false", "no", ""):
+        return False
+    raise ConfigError(f"sink: {key} must be 1 or 0, got {options[key]!r}")
+
+
+def _one_sink(spec: str, actuators: ActuatorRange, columns: Sequence[str] | None, force: bool) -> Sink:
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"sink: expected a sink name such as udp://127.0.0.1:4123, got {spec!r}")
+    n = actuators.n_actuators
+    if spec.startswith("file:"):
+        path, options = split_options(spec[len("file:") :], _FILE_KEYS, "sink")
+        if path.startswith("//"):
+            path = path[2:]
+        if not path:
+            raise ConfigError("sink: file: needs a path, e.g. file:out.csv")
+        return LogFileSink(
+            path, n, columns=list(columns) if columns is not None else None, force=force or _flag(options, "force")
+        )
+    scheme = spec.split("://", 1)[0] if "://" in spec else ""
+    if scheme == "udp":
+        base, options = split_options(spec, _UDP_KEYS, "sink")
+        host, port = host_port(urlparse(base), "sink", 7000)
+        return UdpSink(frame_from_options(options, n, "sink"), actuators, port, host)
+    if scheme == "serial":
+        base, options = split_options(spec, _SERIAL_KEYS, "sink")
+        device = base[len("serial://") :]
+        if not device:
+            raise ConfigError(f"sink: {spec!r} names no serial device (serial:///dev/ttyUSB0, serial://COM3)")
+        preset: BoardPreset | None = _preset_of(options)
+        baud = int(option_float(options, "baud", preset.baud if preset and preset.baud else 115200, "sink"))
+        delay = option_float(options, "startup_delay", preset.startup_delay if preset else 0.0, "sink")
+        timeout = option_float(options, "write_timeout", 0.02, "sink")
+        frame = frame_from_options(options, n, "sink", preset=preset)
+        return SerialSink(frame, actuators, device, baud, write_timeout=timeout, startup_delay=delay)
+    raise ConfigError(
+        f"sink: unknown sink {spec!r}; expected udp://HOST:PORT?format=..., serial://DEVICE?baud=... or file:PATH"
     )
 
 
-def open_sink(spec: str, rig: StewartRig) -> Sink:
-    """A sink from its name.
+def _preset_of(options: dict[str, str]) -> BoardPreset | None:
+    """The board preset a sink's options name (``preset=NAME``), or None."""
+    if "preset" not in options:
+        return None
+    try:
+        return load_board_preset(options["preset"])
+    except ConfigError as err:
+        raise ConfigError(f"sink: {err}") from None
 
-    ``udp://HOST:PORT?format=TEMPLATE&bits=N``
-        SimTools/FlyPT-style frames over UDP (without ``format``: one byte per actuator);
-    ``serial:///dev/ttyUSB0?baud=B&format=...``
-        the same over a serial port (pyserial URLs, e.g. ``loop://``);
-    ``file:PATH``
-        a log, one ``t,length_1,…,length_6`` line (s, m) per tick.
+
+def open_sinks(
+    specs: str | Sequence[str],
+    output_range: ActuatorRange,
+    record_columns: Sequence[str] | None = None,
+    *,
+    force: bool = False,
+) -> Sink:
+    """The sinks named by ``specs`` (module docstring), as one :class:`Sink`.
+
+    Parameters
+    ----------
+    specs
+        One sink name or several (a rig on several boards, plus a log).
+    output_range
+        What frame sinks map to counts (a rig stage's ``output_range``).
+    record_columns
+        A file sink's columns after ``t`` (a rig stage's ``record_columns``);
+        default ``length_1 … length_n``.
+    force
+        Let ``file:`` sinks replace existing files (as ``?force=1`` on each).
+
+    Returns
+    -------
+    Sink
+        The sink itself when there is one, else a :class:`SinkGroup`.
 
     Raises
     ------
     ConfigError
-        Unknown scheme, bad port or query (naming ``sink``).
+        A bad name, the same destination twice, a template using an actuator the
+        rig does not have, or frame sinks that together leave actuators without
+        commands (one line naming ``sink`` and the actuators).
     """
-    actuators = ActuatorRange.from_rig(rig)
-    n = actuators.n_actuators
-    if spec.startswith("file:"):
-        path = spec[len("file:") :]
-        if not path:
-            raise ConfigError("sink: file: needs a path, e.g. file:out.csv")
-        return LogFileSink(path, n)
-    url = urlparse(spec)
-    query = parse_qs(url.query)
-    if url.scheme == "udp":
-        host, port = host_port(url, "sink", 7000)
-        return UdpSink(_frame_from_query(query, n), actuators, port, host)
-    if url.scheme == "serial":
-        baud = int(query_float(query, "baud", 115200, "sink"))
-        device = url.path or url.netloc
-        if url.netloc and url.path:
-            device = url.netloc + url.path
-        return SerialSink(_frame_from_query(query, n), actuators, device, baud)
-    raise ConfigError(
-        f"sink: unknown sink {spec!r}; expected udp://HOST:PORT?format=..., serial://DEVICE?baud=... or file:PATH"
-    )
+    if isinstance(specs, str):
+        specs = [specs]
+    specs = list(specs)
+    if not specs:
+        raise ConfigError("sink: needs at least one sink (udp://..., serial://... or file:PATH)")
+    built = [_one_sink(spec, output_range, record_columns, force) for spec in specs]
+    names = [s.name for s in built if s.name != "serial://loop://"]  # loop:// is a new loopback each time
+    for name in names:
+        if names.count(name) > 1:
+            raise ConfigError(f"sink: {name} is given twice")
+    framed = [s for s in built if isinstance(s, _FrameSink)]
+    if framed:
+        covered = set().union(*(s.frame.axes for s in framed))
+        missing = [k for k in range(1, output_range.n_actuators + 1) if k not in covered]
+        if missing:
+            raise ConfigError(
+                f"sink: no frame sink sends actuator{'s' if len(missing) > 1 else ''} "
+                f"{', '.join(map(str, missing))} of {output_range.n_actuators} "
+                f"(the templates use {', '.join(map(str, sorted(covered)))}); add a sink or <AxisNa> for them"
+            )
+    return built[0] if len(built) == 1 else SinkGroup(built)
+
+
+def open_sink(spec: str, rig: StewartRig | RotaryRig) -> Sink:
+    """One sink for ``rig`` from its name: ``open_sinks([spec], ActuatorRange.from_rig(rig))``."""
+    return open_sinks([spec], ActuatorRange.from_rig(rig))

@@ -4,12 +4,17 @@
                           (what ``fgfs --native-fdm=socket,out,...`` and JSBSim's FLIGHTGEAR output send);
 ``xplane://HOST:PORT[?bind=ADDR&listen=PORT]``  subscribe to X-Plane at HOST:PORT by RREF and listen for its
                           answers (on loopback for a local X-Plane, on all interfaces for a remote one);
-``xplane-data://HOST:PORT`` listen for X-Plane's legacy DATA packets;
+``xplane-data://HOST:PORT?version=11|12``  listen for X-Plane's legacy DATA packets, laid out as X-Plane 11's or
+                          12's (required: a DATA packet does not say which; checked against the motion);
 ``replay:FILE[?speed=S]`` replay a CSV/Parquet vehicle-motion log in real time (scaled by S);
 ``jsbsim:SCENARIO``       fly a JSBSim scenario in-process (flown ahead, then replayed in real time).
 
 :class:`LiveSource` is to the live loop what :class:`motionbase.hydraulic.plants.Plant`
 is to the closed-loop simulation: the one interface every source satisfies.
+
+Network sources (:class:`UdpSource`) read within a budget per poll, lock to the first plausible sender unless
+``source_filter`` names one (:func:`~motionbase.live.telemetry.udp.parse_accept_from`), and count every datagram
+(:mod:`motionbase.live.telemetry.udp`).  RREF (``xplane://``) is the recommended X-Plane source.
 """
 
 from __future__ import annotations
@@ -24,8 +29,8 @@ import numpy as np
 from motionbase.errors import ConfigError
 from motionbase.live.telemetry.fgnetfdm import FGNetFDMDecoder
 from motionbase.live.telemetry.sample import TelemetrySample
-from motionbase.live.telemetry.udp import UdpReceiver
-from motionbase.live.telemetry.xplane import DataDecoder, XPlaneRrefClient
+from motionbase.live.telemetry.udp import UdpReceiver, parse_accept_from
+from motionbase.live.telemetry.xplane import DataDecoder, XPlaneRrefClient, data_layout
 from motionbase.live.timing import LOOP_CLOCK
 from motionbase.live.urls import host_port, query_float
 from motionbase.motion import VehicleMotion
@@ -118,44 +123,46 @@ class UdpSource:
 
     @property
     def stats(self) -> dict:
-        s = self.receiver.stats
-        return {
-            k: getattr(s, k)
-            for k in (
-                "received",
-                "filtered",
-                "malformed",
-                "incomplete",
-                "out_of_order",
-                "stale",
-                "accepted",
-                "restarts",
-            )
-            if hasattr(s, k)
-        }
+        """The receiver's counters (:class:`~motionbase.live.telemetry.udp.ReceiverStats`), plus the
+        decoder's diagnostics when it has any (``layout_mismatches``, ``error``)."""
+        out = self.receiver.stats.to_dict()
+        diagnostics = getattr(self.receiver.decoder, "diagnostics", None)
+        if diagnostics is not None:
+            out.update(diagnostics())
+        return out
 
     def close(self) -> None:
         (self.client or self.receiver).close()
 
 
-def open_source(spec: str, *, sample_rate_hz: float = 100.0, source_filter: str | None = None) -> LiveSource:
+def open_source(
+    spec: str,
+    *,
+    sample_rate_hz: float = 100.0,
+    source_filter: str | tuple[str, int] | None = None,
+) -> LiveSource:
     """A driver source from its name (see the module docstring).
 
-    ``source_filter`` (an IP address) accepts datagrams from that sender only;
-    it applies to network sources, and is refused for a replay or a JSBSim
-    flight rather than silently ignored.
+    ``source_filter`` accepts datagrams from that sender only: an IP, ``(ip, port)``,
+    or the text ``"IP"`` / ``"IP:PORT"`` (:func:`~motionbase.live.telemetry.udp.parse_accept_from`).
+    Without it a network source locks to the first sender whose datagram decodes
+    to a plausible sample.  It applies to network sources, and is refused for a
+    replay or a JSBSim flight rather than silently ignored; for ``xplane://`` it
+    must be X-Plane's own address.
 
     Raises
     ------
     ConfigError
-        Unknown scheme, bad port or query, missing log file, or a
-        ``source_filter`` given for a source that receives no datagrams.
+        Unknown scheme, bad port or query, missing log file, a bad or misplaced
+        ``source_filter``, or ``xplane-data://`` without ``version=11|12``.
     """
     if source_filter is not None and spec.startswith(("jsbsim:", "replay:")):
         raise ConfigError(
             f"source_filter: accepting datagrams from {source_filter} applies only to network sources "
             f"(fgnetfdm://, xplane://, xplane-data://), not to {spec.split(':')[0]}:"
         )
+    if isinstance(source_filter, str):
+        source_filter = parse_accept_from(source_filter)
     if spec.startswith("jsbsim:"):
         return ReplaySource(load_vehicle_motion(spec, sample_rate_hz), 1.0, spec)
     if spec.startswith("replay:"):
@@ -172,7 +179,14 @@ def open_source(spec: str, *, sample_rate_hz: float = 100.0, source_filter: str 
         )
     if url.scheme == "xplane-data":
         host, port = host_port(url, "source", 49001)
-        return UdpSource(UdpReceiver(DataDecoder(), port=port, host=host, source=source_filter, clock=LOOP_CLOCK), spec)
+        versions = parse_qs(url.query).get("version")
+        if not versions:
+            raise ConfigError(
+                f"source: {spec!r} needs ?version=11 or ?version=12 (X-Plane's major version): a DATA packet "
+                f"does not say which layout it uses"
+            )
+        decoder = DataDecoder(data_layout(versions[-1]))
+        return UdpSource(UdpReceiver(decoder, port=port, host=host, source=source_filter, clock=LOOP_CLOCK), spec)
     if url.scheme == "xplane":
         host, port = host_port(url, "source", 49000)
         query = parse_qs(url.query)
@@ -180,9 +194,16 @@ def open_source(spec: str, *, sample_rate_hz: float = 100.0, source_filter: str 
         # Listen where X-Plane can answer: loopback for a local X-Plane, all interfaces for a remote one
         # (only datagrams from X-Plane's address are accepted either way).
         bind = query.get("bind", ["127.0.0.1" if host.startswith("127.") or host == "localhost" else "0.0.0.0"])[-1]
+        if source_filter is not None:
+            ip = source_filter if isinstance(source_filter, str) else source_filter[0]
+            if ip != parse_accept_from(host):
+                raise ConfigError(
+                    f"source_filter: X-Plane RREF answers come from X-Plane's address {host}, not {ip}; "
+                    f"leave source_filter out or make it {host}"
+                )
         client = XPlaneRrefClient((host, port), port=local, host=bind, clock=LOOP_CLOCK)
         return UdpSource(client.receiver, spec, client)
     raise ConfigError(
         f"source: unknown source {spec!r}; expected fgnetfdm://HOST:PORT, xplane://HOST:PORT, "
-        f"xplane-data://HOST:PORT, replay:FILE or jsbsim:SCENARIO"
+        f"xplane-data://HOST:PORT?version=11|12, replay:FILE or jsbsim:SCENARIO"
     )

@@ -22,8 +22,11 @@ from motionbase.errors import ConfigError
 from motionbase.presets.schema import FiniteFloat, NonNegativeFloat, PositiveFloat, Spec, validate
 
 __all__ = [
+    "LiveMappingSpec",
     "MotorSpec",
     "MotorsSpec",
+    "PidAxisSpec",
+    "PidTableSpec",
     "RotaryAxis",
     "RotaryRig",
     "RotarySpec",
@@ -81,6 +84,46 @@ class MotorsSpec(Spec):
     yaw: YawMotorSpec | None = None
 
 
+class PidAxisSpec(Spec):
+    """One axis of the ``[pid]`` table: paper 001's gains (``K_i`` per second, ``K_d`` in seconds)."""
+
+    kp: NonNegativeFloat
+    ki: NonNegativeFloat = 0.0
+    kd: NonNegativeFloat = 0.0
+    tau_f: NonNegativeFloat = 0.0
+
+
+class PidTableSpec(Spec):
+    """The ``[pid]`` table: the rig's PID (:mod:`motionbase.rotary.pid`) as the live stage runs it.
+
+    ``source`` says where the gains come from (their provenance); ``sample_time_s`` is the sample time
+    they were tuned at.
+    """
+
+    source: str = ""
+    sample_time_s: PositiveFloat = 0.07
+    ema_alpha: float = Field(0.5, gt=0, le=1, allow_inf_nan=False)
+    integral_limit: NonNegativeFloat = 20.0
+    roll: PidAxisSpec
+    pitch: PidAxisSpec
+    yaw: PidAxisSpec
+
+
+class LiveMappingSpec(Spec):
+    """The ``[live]`` table: aircraft attitude → rig angles (:class:`motionbase.live.rotary_stage.AttitudeMapping`).
+
+    Every field is optional; the mapping's defaults fill the rest (and check the values).
+    """
+
+    roll_gain: FiniteFloat | None = None
+    pitch_gain: FiniteFloat | None = None
+    yaw_gain: FiniteFloat | None = None
+    margin_deg: NonNegativeFloat | None = None
+    knee_fraction: FiniteFloat | None = None
+    yaw_washout_s: PositiveFloat | None = None
+    max_gap_s: PositiveFloat | None = None
+
+
 class RotaryAxisSpec(Spec):
     min_angle_deg: FiniteFloat
     max_angle_deg: FiniteFloat
@@ -101,6 +144,10 @@ class RotarySpec(Spec):
     centroid_height: NonNegativeFloat = 0.0
     #: Per-axis DC-motor chains (paper 001 Fig. 3); the plant needs all three.
     motors: MotorsSpec = MotorsSpec()
+    #: The PID gains the live stage runs (tuned by ``motionbase experiment rotary-rig``), with their provenance.
+    pid: PidTableSpec | None = None
+    #: The live attitude mapping's rig-specific values.
+    live: LiveMappingSpec | None = None
 
 
 # ----------------------------------------------------------------------------- runtime model
@@ -127,6 +174,8 @@ class RotaryRig:
     platform: RigidBody
     centroid_height: float
     motors: MotorsSpec
+    pid: PidTableSpec | None = None
+    live: LiveMappingSpec | None = None
 
     kind = "rotary"
 
@@ -157,6 +206,8 @@ def rotary_rig_from_spec(spec: RotarySpec, where: str) -> RotaryRig:
         platform=body_from_spec(spec.platform),
         centroid_height=spec.centroid_height,
         motors=spec.motors,
+        pid=spec.pid,
+        live=spec.live,
         **axes,
     )
 

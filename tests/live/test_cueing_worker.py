@@ -21,6 +21,7 @@ from motionbase.live.loop import REST_INPUT, drive, off_loop_rate
 from motionbase.live.safety import SafetyModel
 from motionbase.live.sinks import open_sink, read_actuator_log
 from motionbase.live.sources import ReplaySource
+from motionbase.live.stewart_stage import StewartStage
 from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
 from motionbase.rotations import euler_to_matrix, matrix_to_euler
 from motionbase.vehicle.logfile import write_motion
@@ -46,12 +47,14 @@ def inputs_at(motion: VehicleMotion, times: np.ndarray) -> np.ndarray:
     return np.concatenate([motion.specific_force[k], motion.angular_velocity[k]], axis=1)
 
 
-def assert_within_limits(rig, lengths, rate_hz, margin=1e-9):
+def assert_within_limits(rig, lengths, t, margin=1e-9, max_dt=SafetyModel.max_dt):
+    """Stroke, velocity and acceleration in the time that really passed between the commands (at most max_dt)."""
     lim = rig.limits
     assert np.all(np.isfinite(lengths))
     assert np.all(lengths >= lim.min_length - margin) and np.all(lengths <= lim.max_length + margin)
-    v = np.diff(lengths, axis=0) * rate_hz
-    a = np.diff(v, axis=0) * rate_hz
+    h = np.minimum(np.diff(t), max_dt)
+    v = np.diff(lengths, axis=0) / h[:, None]
+    a = np.diff(v, axis=0) / h[1:, None]
     assert np.all(np.abs(v) <= lim.max_velocity * (1 + 1e-6) + 1e-9)
     assert np.all(np.abs(a) <= lim.max_acceleration * (1 + 1e-6) + 1e-6)
 
@@ -214,7 +217,7 @@ def test_which_algorithms_run_off_the_loop():
 def test_the_loop_rate_must_cover_the_update_rate(electric):
     fast = replace(load_cueing("mpc"), update_rate=100.0)
     with pytest.raises(ConfigError, match="^rate_hz: must be at least the cueing's update_rate"):
-        drive(electric, fast, None, None, rate_hz=60)
+        StewartStage(electric, fast, rate_hz=60)
 
 
 # ----------------------------------------------------------------------------- the worker process
@@ -298,14 +301,14 @@ def test_the_held_motion_between_results_is_the_mpcs_own_1khz_output(electric):
 def _drive_mpc(rig, tmp_path, duration, on_tick=None, source=None, **safety):
     model = SafetyModel.from_rig(rig, **safety)
     out = tmp_path / "o.csv"
+    stage = StewartStage(rig, load_cueing("mpc"), rate_hz=500, safety_model=model)
+    assert stage.path == "worker"
     stats = drive(
-        rig,
-        load_cueing("mpc"),
+        stage,
         source or ReplaySource(manoeuvre(duration + 5.0)),
         open_sink(f"file:{out}", rig),
         rate_hz=500,
         duration_s=duration,
-        safety_model=model,
         on_tick=on_tick,
     )
     t, lengths = read_actuator_log(out)
@@ -336,7 +339,7 @@ def test_a_killed_worker_falls_back_fades_to_neutral_and_parks(electric, tmp_pat
     w = stats.cueing_worker
     assert stats.cueing_path == "worker" and stats.cueing_fallbacks >= 1
     assert w["fallback_reasons"].get("worker stopped") == 1 and stats.parked
-    assert_within_limits(electric, lengths, 500)
+    assert_within_limits(electric, lengths, t)
     assert gone(w["pid"])
     # Faded to neutral within the safety stage's guarantee, and stayed there until parking.
     settled = (t > done[0] + 0.5 + timeout + model.fade_time + model.settle_time) & (t < duration - 0.05)
@@ -353,7 +356,7 @@ def test_a_hung_worker_falls_back_and_is_killed_at_the_end(electric, tmp_path):
     assert done and set(w["fallback_reasons"]) == {"worker late"} and stats.cueing_fallbacks >= 1
     assert w["skipped_requests"] > 0 and w["closed_by"] == "killed"
     assert stats.parked and gone(w["pid"])
-    assert_within_limits(electric, lengths, 500)
+    assert_within_limits(electric, lengths, t)
     np.testing.assert_allclose(lengths[-1], model.park, atol=1e-9)
 
 
@@ -427,7 +430,7 @@ def test_drive_cueing_mpc_through_the_cli(electric, tmp_path, replay_log):
     assert stats["parked"] and stats["exit_reason"] == "duration reached"
     assert "cueing worker" in stdout
     t, lengths = read_actuator_log(out)
-    assert_within_limits(electric, lengths, 1000)
+    assert_within_limits(electric, lengths, t)
     assert np.ptp(lengths, axis=0).max() > 0.01  # the MPC moved the rig
     assert gone(w["pid"])
 
@@ -451,9 +454,9 @@ def test_ctrl_c_parks_and_stops_the_worker(electric, tmp_path, replay_log):
     assert stats["exit_reason"] == "interrupted" and stats["parked"]
     assert stats["cueing_worker"]["closed_by"] in ("stopped", "terminated")
     assert gone(stats["cueing_worker"]["pid"])
-    _, lengths = read_actuator_log(out)
+    t, lengths = read_actuator_log(out)
     np.testing.assert_allclose(lengths[-1], SafetyModel.from_rig(electric).park, atol=1e-9)
-    assert_within_limits(electric, lengths, 500)
+    assert_within_limits(electric, lengths, t)
 
 
 def _children(pid: int) -> list[int]:

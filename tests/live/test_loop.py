@@ -1,6 +1,7 @@
 """The live driver over real loopback sockets: JSBSim net-FDM in, safe setpoints out."""
 
 import json
+import os
 import signal
 import socket
 import struct
@@ -18,6 +19,7 @@ from motionbase.live.loop import drive
 from motionbase.live.safety import SafetyModel
 from motionbase.live.sinks import open_sink, read_actuator_log
 from motionbase.live.sources import ReplaySource, open_source
+from motionbase.live.stewart_stage import StewartStage
 from motionbase.live.stream import stream_fgnetfdm
 from motionbase.vehicle import load_vehicle_motion
 
@@ -31,16 +33,42 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def assert_within_limits(rig, lengths, rate_hz, margin=1e-9):
-    """Stroke, velocity and acceleration of the commands, at the loop's nominal step."""
+def assert_within_limits(rig, lengths, t, margin=1e-9, max_dt=SafetyModel.max_dt):
+    """Stroke, velocity and acceleration of the commands, in the time that really passed between them (at most
+    ``max_dt``, as the safety stage counts it)."""
     lim = rig.limits
     assert np.all(np.isfinite(lengths))
     assert np.all(lengths >= lim.min_length - margin) and np.all(lengths <= lim.max_length + margin)
-    dt = 1.0 / rate_hz
-    v = np.diff(lengths, axis=0) / dt
-    a = np.diff(v, axis=0) / dt
+    # The stage integrates at most max_dt per step (a stall longer than that is treated as a stall).
+    h = np.minimum(np.diff(t), max_dt)
+    assert np.all(h > 0)
+    v = np.diff(lengths, axis=0) / h[:, None]
+    a = np.diff(v, axis=0) / h[1:, None]
     assert np.all(np.abs(v) <= lim.max_velocity * (1 + 1e-6) + 1e-9)
     assert np.all(np.abs(a) <= lim.max_acceleration * (1 + 1e-6) + 1e-6)
+
+
+def wait_for_loop(proc, out, timeout=300.0):
+    """Until ``drive`` has opened its file sink (its loop starts next), however long start-up takes (numba)."""
+    deadline = time.monotonic() + timeout
+    while not out.exists():
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
+def wait_for_file(path, timeout=300.0):
+    """Until an in-process drive has opened its file sink (its loop starts next)."""
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+
+
+def stewart(rig, rate_hz, **safety):
+    return StewartStage(
+        rig, wo.load_washout("paper-000"), rate_hz=rate_hz, safety_model=SafetyModel.from_rig(rig, **safety)
+    )
 
 
 def _cli(*args, **kw):
@@ -70,7 +98,7 @@ def test_jsbsim_netfdm_stream_drives_the_rig_end_to_end(electric, tmp_path):
         "--stats",
         str(stats_path),
     )
-    time.sleep(2.0)  # let the driver bind its socket
+    wait_for_loop(proc, out)  # the driver has bound its socket and its loop runs
     streamer = _cli(
         "stream",
         "--vehicle",
@@ -88,7 +116,7 @@ def test_jsbsim_netfdm_stream_drives_the_rig_end_to_end(electric, tmp_path):
     assert proc.wait(timeout=60) == 0, proc.stderr.read()
     t, lengths = read_actuator_log(out)
     assert len(t) > 500
-    assert_within_limits(electric, lengths, 250)
+    assert_within_limits(electric, lengths, t)
     stats = json.loads(stats_path.read_text())
     assert stats["samples_used"] > 100 and stats["malformed"] == 0
     assert stats["parked"] and stats["exit_reason"] == "duration reached"
@@ -99,16 +127,8 @@ def test_jsbsim_netfdm_stream_drives_the_rig_end_to_end(electric, tmp_path):
 def _udp_drive(rig, port, duration, rate=250.0, **safety):
     source = open_source(f"fgnetfdm://127.0.0.1:{port}")
     sink_path = safety.pop("sink_path")
-    model = SafetyModel.from_rig(rig, **safety)
-    stats = drive(
-        rig,
-        wo.load_washout("paper-000"),
-        source,
-        open_sink(f"file:{sink_path}", rig),
-        rate_hz=rate,
-        duration_s=duration,
-        safety_model=model,
-    )
+    stats = drive(stewart(rig, rate, **safety), source, open_sink(f"file:{sink_path}", rig), rate_hz=rate,
+                  duration_s=duration)  # fmt: skip
     return stats, read_actuator_log(sink_path)
 
 
@@ -126,16 +146,25 @@ def test_telemetry_loss_fades_to_neutral(electric, tmp_path):
         motion.angular_acceleration[start : start + 150],
         motion.attitude[start : start + 150],
     )
-    sender = threading.Thread(target=lambda: (time.sleep(1.0), stream_fgnetfdm(part, ("127.0.0.1", port))))
+    ended = []
+
+    def send():
+        wait_for_file(tmp_path / "o.csv")
+        time.sleep(1.0)
+        stream_fgnetfdm(part, ("127.0.0.1", port))
+        ended.append(time.perf_counter())
+
+    sender = threading.Thread(target=send)
     sender.start()
     timeout = 0.3
     model = SafetyModel.from_rig(electric, telemetry_timeout=timeout)
     stats, (t, lengths) = _udp_drive(electric, port, 9.0, telemetry_timeout=timeout, sink_path=tmp_path / "o.csv")
     sender.join()
-    assert_within_limits(electric, lengths, 250)
+    assert_within_limits(electric, lengths, t)
     assert stats.samples_used > 50
-    # Telemetry stopped at about 1 s + 2.5 s after start; neutral must be reached within the guaranteed time.
-    silent_from = 1.0 + part.t[-1]
+    # Telemetry stopped about 1 s + 2.5 s after the start; neutral must be reached within the guaranteed time.
+    silent_from = ended[0] - stats.clock_start
+    assert 3.0 < silent_from < 4.5
     deadline = silent_from + timeout + model.fade_time + model.settle_time + 0.3
     assert deadline < 9.0
     parking_starts = 9.0
@@ -150,7 +179,8 @@ def test_malformed_packets_are_counted_and_dropped(electric, tmp_path):
     rng = np.random.default_rng(3)
 
     def garbage():
-        time.sleep(0.5)
+        wait_for_file(tmp_path / "o.csv")
+        time.sleep(0.2)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             for k in range(200):
                 size = int(rng.integers(0, 600))
@@ -165,9 +195,10 @@ def test_malformed_packets_are_counted_and_dropped(electric, tmp_path):
     stats, (t, lengths) = _udp_drive(electric, port, 2.0, sink_path=tmp_path / "o.csv")
     sender.join()
     # Garbage is malformed; right-sized packets with absurd values decode but are implausible.
-    assert stats.source["malformed"] + stats.implausible >= 190
-    assert stats.implausible > 0 and stats.washout_resets == 0
-    assert_within_limits(electric, lengths, 250)
+    refused = stats.source["malformed"] + stats.source.get("implausible", 0) + stats.implausible
+    assert refused >= 190 and stats.samples_used == 0
+    assert stats.washout_resets == 0
+    assert_within_limits(electric, lengths, t)
 
 
 def test_replay_source_paces_a_log(electric, tmp_path):
@@ -178,14 +209,12 @@ def test_replay_source_paces_a_log(electric, tmp_path):
     source = open_source(f"replay:{log}?speed=3")
     assert isinstance(source, ReplaySource)
     t0 = time.perf_counter()
-    stats = drive(
-        electric, wo.load_washout("paper-000"), source, open_sink(f"file:{tmp_path / 'o.csv'}", electric), rate_hz=200
-    )
+    stats = drive(stewart(electric, 200), source, open_sink(f"file:{tmp_path / 'o.csv'}", electric), rate_hz=200)
     elapsed = time.perf_counter() - t0
     assert stats.exit_reason == "source ended" and stats.parked
     assert elapsed > 6.0 / 3  # at least the replay itself (then parking)
-    _, lengths = read_actuator_log(tmp_path / "o.csv")
-    assert_within_limits(electric, lengths, 200)
+    t, lengths = read_actuator_log(tmp_path / "o.csv")
+    assert_within_limits(electric, lengths, t)
 
 
 def test_ctrl_c_parks_the_rig(electric, tmp_path):
@@ -213,10 +242,10 @@ def test_ctrl_c_parks_the_rig(electric, tmp_path):
     assert proc.wait(timeout=30) == 0, proc.stderr.read()
     stats = json.loads((tmp_path / "s.json").read_text())
     assert stats["exit_reason"] == "interrupted" and stats["parked"]
-    _, lengths = read_actuator_log(out)
+    t, lengths = read_actuator_log(out)
     model = SafetyModel.from_rig(electric)
     np.testing.assert_allclose(lengths[-1], model.park, atol=1e-9)
-    assert_within_limits(electric, lengths, 200)
+    assert_within_limits(electric, lengths, t)
 
 
 class FakeXPlane:
@@ -261,8 +290,7 @@ def test_xplane_rref_source_subscribes_and_drives(electric, tmp_path):
     try:
         source = open_source(f"xplane://127.0.0.1:{xp.port}")
         stats = drive(
-            electric,
-            wo.load_washout("paper-000"),
+            stewart(electric, 200),
             source,
             open_sink(f"file:{tmp_path / 'o.csv'}", electric),
             rate_hz=200,
@@ -273,8 +301,8 @@ def test_xplane_rref_source_subscribes_and_drives(electric, tmp_path):
         thread.join()
     assert any("g_axil" in name for name, _ in xp.subscribed.values())
     assert stats.samples_used > 20
-    _, lengths = read_actuator_log(tmp_path / "o.csv")
-    assert_within_limits(electric, lengths, 200)
+    t, lengths = read_actuator_log(tmp_path / "o.csv")
+    assert_within_limits(electric, lengths, t)
 
 
 @pytest.mark.parametrize(
@@ -297,6 +325,9 @@ def test_bad_sources(spec, message, tmp_path):
 def test_bad_sinks_and_rates(electric):
     with pytest.raises(ConfigError, match="unknown sink"):
         open_sink("carrier-pigeon://x", electric)
+    with pytest.raises(ConfigError, match="^rate_hz: must be between 60 and 1000 Hz"):
+        drive(stewart(electric, 500), None, None, rate_hz=5000)
+    # The earlier form drive(rig, cueing, source, sink) still builds the rig's StewartStage.
     with pytest.raises(ConfigError, match="^rate_hz: must be between 60 and 1000 Hz"):
         drive(electric, wo.load_washout("paper-000"), None, None, rate_hz=5000)
 
@@ -327,16 +358,14 @@ def test_an_error_in_the_loop_parks_the_rig_then_reraises(electric, tmp_path):
     model = SafetyModel.from_rig(electric)
     with pytest.raises(OSError, match="Network is unreachable"):
         drive(
-            electric,
-            wo.load_washout("paper-000"),
+            StewartStage(electric, wo.load_washout("paper-000"), rate_hz=200, safety_model=model),
             source,
             open_sink(f"file:{tmp_path / 'o.csv'}", electric),
             rate_hz=200,
-            safety_model=model,
         )
-    _, lengths = read_actuator_log(tmp_path / "o.csv")
+    t, lengths = read_actuator_log(tmp_path / "o.csv")
     np.testing.assert_allclose(lengths[-1], model.park, atol=1e-9)
-    assert_within_limits(electric, lengths, 200)
+    assert_within_limits(electric, lengths, t)
 
 
 def test_stats_path_is_checked_before_the_run(tmp_path):
@@ -354,3 +383,115 @@ def test_stats_path_is_checked_before_the_run(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and err.strip() == "error: --stats: no such directory '/no/such/dir'"
     assert not (tmp_path / "o.csv").exists()
+
+
+# ----------------------------------------------------------------------------- the stage, timing and stopping
+
+
+def _sample(k, t, f, w):
+    from motionbase.live.telemetry.sample import TelemetrySample
+
+    return TelemetrySample(t=t, received_at=t, sequence=k, specific_force=f, angular_velocity=w,
+                           attitude=np.zeros(3), angular_acceleration=None, paused=False)  # fmt: skip
+
+
+@pytest.mark.parametrize("catch_h", [False, True])
+def test_the_compiled_tick_and_the_python_chain_give_the_same_setpoints(electric, catch_h):
+    """StewartStage with ClassicalTick (one compiled call) against cueing step → IK → safety in Python."""
+    pytest.importorskip("motionbase.live.classical_tick")
+    rate = 500.0
+    dt = 1.0 / rate
+    stages = [
+        StewartStage(electric, wo.load_washout("paper-000"), rate_hz=rate, compiled=flag) for flag in (True, False)
+    ]
+    assert [s.path for s in stages] == ["compiled", "loop"]
+    for s in stages:
+        s.warm_up()
+    motion = load_vehicle_motion("jsbsim:b737-takeoff", 100.0, 40.0)
+    rng = np.random.default_rng(4)
+    n = 4000
+    out = np.zeros((2, n, 6))
+    now = 0.0
+    for k in range(n):
+        # Ordinary jitter (within half a period: the compiled washout steps by dt, as the Python chain does).
+        h = dt * (1.0 + (rng.uniform(-0.4, 0.4) if catch_h else 0.0))
+        now += h
+        j = min(int(now * 100) + 2000, len(motion.t) - 1)  # from 20 s on: the take-off roll and rotation
+        fresh = k % 5 == 0
+        sample = _sample(k, now, motion.specific_force[j], motion.angular_velocity[j]) if fresh else None
+        ok = not 1500 <= k < 2200  # a telemetry gap: fade, then ramp back
+        for i, s in enumerate(stages):
+            safe, status = s.tick(now, h, sample, ok, False, k >= 3500, False, False)
+            out[i, k] = safe
+        assert status.mode_name in ("starting", "running", "fading", "parking", "parked")
+    np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12)
+    assert np.ptp(out[0], axis=0).max() > 0.02  # the platform moved
+
+
+class _SlowStage(StewartStage):
+    """A real Stewart stage whose tick stalls now and then (a busy machine), recording the h it is given."""
+
+    def __init__(self, *args, stall_every, stall_s, **kw):
+        super().__init__(*args, **kw)
+        self.stall_every, self.stall_s, self.hs, self.calls = stall_every, stall_s, [], 0
+
+    def tick(self, now, h, *args):
+        self.calls += 1
+        self.hs.append(h)
+        if self.calls % self.stall_every == 0:
+            time.sleep(self.stall_s)
+        return super().tick(now, h, *args)
+
+
+def test_late_ticks_skip_the_missed_ones_never_fire_back_to_back_and_the_safety_stage_gets_the_real_h(
+    electric, tmp_path
+):
+    rate = 500.0
+    dt = 1.0 / rate
+    stage = _SlowStage(electric, wo.load_washout("paper-000"), rate_hz=rate, stall_every=40, stall_s=0.0045)
+    motion = load_vehicle_motion("jsbsim:b737-turns", 100.0, 10.0)
+    stats = drive(stage, ReplaySource(motion, speed=2.0), open_sink(f"file:{tmp_path / 'o.csv'}", electric),
+                  rate_hz=rate, duration_s=3.0)  # fmt: skip
+    t, lengths = read_actuator_log(tmp_path / "o.csv")
+    periods = np.diff(t)
+    assert stats.missed_ticks >= 2 * (stage.calls // 40) - 5  # each 4.5 ms stall skips at least two 2 ms ticks
+    assert stats.late_ticks <= stats.ticks
+    assert periods.min() >= 0.5 * dt  # never back to back: at least half a period between two outputs
+    assert periods.max() >= 0.0045 + 0.5 * dt
+    # h is the time that really passed between the ticks (the file's t is the tick time), not 1/rate.
+    np.testing.assert_allclose(stage.hs[1:], periods, rtol=0, atol=1e-9)
+    assert_within_limits(electric, lengths, t)
+    # The statistics hold every period in fixed memory; the maximum is exact.
+    d = stats.to_dict()
+    assert d["loop_period_ms"]["count"] == stats.ticks - 1 == len(periods)
+    assert d["loop_period_ms"]["max"] == pytest.approx(periods.max() * 1e3, rel=1e-9)
+    assert d["missed_ticks"] == stats.missed_ticks and d["tick_work_us"]["max"] >= 4500
+
+
+def test_a_second_interrupt_aborts_the_park_with_an_estop(electric, tmp_path):
+    """Real SIGINTs to this process: the first parks, the second brakes every actuator to a hold."""
+    from motionbase.live.loop import ESTOP_REASON, _estop_bound
+
+    rate = 500.0
+    sent, events = [], []
+
+    def on_tick(stats, t):
+        if t >= 2.0 and len(sent) < 2 and (not sent or "parking" in stats.modes):
+            sent.append(t)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    motion = load_vehicle_motion("jsbsim:b737-takeoff", 100.0, 60.0)
+    stage = stewart(electric, rate)
+    start = time.perf_counter()
+    stats = drive(stage, ReplaySource(motion, speed=3.0), open_sink(f"file:{tmp_path / 'o.csv'}", electric),
+                  rate_hz=rate, on_tick=on_tick, on_event=events.append)  # fmt: skip
+    assert time.perf_counter() - start < 30
+    assert len(sent) == 2 and stats.exit_reason == ESTOP_REASON and stats.estopped and not stats.parked
+    assert events and "e-stop" in events[0]
+    assert stats.modes.get("estop", 0) >= 2 and stats.modes.get("parking", 0) > 0
+    t, lengths = read_actuator_log(tmp_path / "o.csv")
+    assert_within_limits(electric, lengths, t)
+    np.testing.assert_array_equal(lengths[-1], lengths[-2])  # at rest, held
+    estop_ticks = stats.modes["estop"]
+    assert estop_ticks * (1.0 / rate) <= _estop_bound(stage.safety_model, 1.0 / rate) + 0.01
+    assert not np.allclose(lengths[-1], stage.safety_model.park, atol=1e-6)  # the park was aborted

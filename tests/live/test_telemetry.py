@@ -20,7 +20,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from motionbase.live.telemetry import fgnetfdm, xplane
-from motionbase.live.telemetry.sample import NO_SAMPLE, TelemetrySample, samples_to_motion, unwrap_angle
+from motionbase.live.telemetry.plausibility import plausible, reason
+from motionbase.live.telemetry.sample import (
+    IMPLAUSIBLE,
+    NO_SAMPLE,
+    TelemetrySample,
+    samples_to_motion,
+    unwrap_angle,
+)
 from motionbase.live.telemetry.udp import UdpReceiver
 from motionbase.motion import STANDARD_GRAVITY as G
 
@@ -379,8 +386,11 @@ def test_jsbsim_flightgear_output_decodes_to_jsbsim_properties(tmp_path):
         for _ in range(12):
             fdm.run()
         wait_readable(receiver._sock)
+        time.sleep(0.05)
         sample = poll_until(receiver)
         assert sample is not None
+        while (newer := receiver.poll(0.0)) is not None:  # a poll reads within its budget; drain the rest
+            sample = newer
         expect_f = np.array([fdm[f"accelerations/a-pilot-{a}-ft_sec2"] for a in "xyz"]) * 0.3048
         expect_w = np.array([fdm[f"velocities/{a}-rad_sec"] for a in "pqr"])
         expect_att = np.array([fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]])
@@ -388,7 +398,7 @@ def test_jsbsim_flightgear_output_decodes_to_jsbsim_properties(tmp_path):
         np.testing.assert_allclose(sample.specific_force, expect_f, rtol=1e-6, atol=1e-6)
         np.testing.assert_allclose(sample.angular_velocity, expect_w, rtol=1e-5, atol=1e-7)
         np.testing.assert_allclose(np.unwrap([expect_att, sample.attitude], axis=0)[1], expect_att, rtol=1e-6)
-        assert receiver.stats.malformed == 0 and receiver.stats.accepted == 1
+        assert receiver.stats.malformed == 0 and receiver.stats.implausible == 0 and receiver.stats.accepted >= 1
 
 
 # ----------------------------------------------------------------------------- garbage never crashes
@@ -409,10 +419,11 @@ VALID = {
 
 
 def check_decoder_result(result):
-    assert result is None or result is NO_SAMPLE or isinstance(result, TelemetrySample)
+    assert result is None or result is NO_SAMPLE or result is IMPLAUSIBLE or isinstance(result, TelemetrySample)
     if isinstance(result, TelemetrySample):
         for v in (result.specific_force, result.angular_velocity, result.attitude):
             assert v.shape == (3,) and np.all(np.isfinite(v))
+        assert plausible(result), reason(result)
 
 
 @settings(max_examples=300, deadline=None)
@@ -461,7 +472,7 @@ def fdm_packet(cur_time, a_z=-32.17):
 
 def test_receiver_counts_every_kind_of_datagram(sender):
     decoder = fgnetfdm.FGNetFDMDecoder(time_resolution_s=0.001)
-    with UdpReceiver(decoder) as receiver:
+    with UdpReceiver(decoder, max_poll_s=1.0) as receiver:  # a generous time budget: exact counts below
         assert receiver.address[0] == LOCAL
         addr = receiver.address
         for packet in (b"garbage", fdm_packet(1000)[:100], b""):
@@ -482,16 +493,20 @@ def test_receiver_counts_every_kind_of_datagram(sender):
             sender.sendto(fdm_packet(ticks), addr)
         time.sleep(0.05)
         assert receiver.poll(now=3.0) is None and receiver.stats.out_of_order == 2
-        # A clock that jumps far back is a restarted simulator, not a late packet.
+        # A clock that jumps far back is held as a candidate timeline; it takes over once the old clock has been
+        # silent for switch_after_s and the new one has continued for confirm_samples samples: a restart.
         sender.sendto(fdm_packet(5), addr)
         time.sleep(0.05)
-        s = receiver.poll(now=4.0)
-        assert s is not None and s.t == pytest.approx(0.005) and receiver.stats.restarts == 1
+        assert receiver.poll(now=3.1) is None and receiver.stats.time_jump == 1
+        for k, now in enumerate((3.12, 3.14, 4.0)):
+            sender.sendto(fdm_packet(25 + 20 * k), addr)
+            time.sleep(0.05)
+            s = receiver.poll(now=now)
+            assert (s is None) == (k == 0), k  # the new clock's third sample switches (the old one is silent)
+        assert s.t == pytest.approx(0.065) and receiver.stats.restarts == 1
         st_ = receiver.stats
-        assert (
-            st_.received == st_.filtered + st_.malformed + st_.incomplete + st_.out_of_order + st_.stale + st_.accepted
-        )
-        assert receiver.sample_age(now=4.5) == pytest.approx(0.5)
+        assert st_.received == st_.outcomes_total() == 13
+        assert receiver.sample_age(now=4.5) == pytest.approx(0.5, abs=0.01)
 
 
 def test_source_filter(sender):
@@ -500,8 +515,8 @@ def test_source_filter(sender):
     try:
         decoder = fgnetfdm.FGNetFDMDecoder()
         with (
-            UdpReceiver(decoder, source=sender.getsockname()) as by_port,
-            UdpReceiver(fgnetfdm.FGNetFDMDecoder(), source="127.0.0.2") as by_ip,
+            UdpReceiver(decoder, source=sender.getsockname(), max_poll_s=1.0) as by_port,
+            UdpReceiver(fgnetfdm.FGNetFDMDecoder(), source="127.0.0.2", max_poll_s=1.0) as by_ip,
         ):
             for receiver in (by_port, by_ip):
                 sender.sendto(fdm_packet(1), receiver.address)
@@ -516,7 +531,7 @@ def test_source_filter(sender):
 
 def test_garbage_over_the_wire_is_counted_malformed(sender):
     rng = np.random.default_rng(11)
-    with UdpReceiver(xplane.RrefDecoder()) as receiver:
+    with UdpReceiver(xplane.RrefDecoder(), max_packets_per_poll=64, max_poll_s=1.0) as receiver:
         for _ in range(50):
             sender.sendto(rng.bytes(int(rng.integers(0, 600))), receiver.address)
         sender.sendto(rref_answer(frame_pairs()), receiver.address)

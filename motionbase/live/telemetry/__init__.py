@@ -9,25 +9,38 @@
     FlightGear native net-FDM (``FGNetFDM`` v24/v25) decoder and v24 encoder,
     as sent by FlightGear and by JSBSim's ``<output type="FLIGHTGEAR">``.
 ``udp``
-    :class:`UdpReceiver`, a non-blocking receiver with a source filter and counters.
+    :class:`UdpReceiver`, a non-blocking receiver with a budget per poll, a sender lock, a
+    spoof-proof timeline and counters; :func:`parse_accept_from`.
+``plausibility``
+    What no aircraft can do: :func:`plausible`, :func:`reason` (checked before any decoder state changes).
+``channels``
+    The one table of X-Plane channels (RREF datarefs, DATA slots): unit, sign, sources.
 """
 
+from motionbase.live.telemetry.channels import CHANNELS, Channel
 from motionbase.live.telemetry.fgnetfdm import FGNetFDM, FGNetFDMDecoder
-from motionbase.live.telemetry.sample import NO_SAMPLE, TelemetrySample, samples_to_motion
-from motionbase.live.telemetry.udp import ReceiverStats, UdpReceiver
+from motionbase.live.telemetry.plausibility import plausible, reason
+from motionbase.live.telemetry.sample import IMPLAUSIBLE, NO_SAMPLE, TelemetrySample, samples_to_motion
+from motionbase.live.telemetry.udp import ReceiverStats, Timeline, UdpReceiver, parse_accept_from
 from motionbase.live.telemetry.xplane import (
     XPLANE_11_DATA,
     XPLANE_12_DATA,
     DataDecoder,
     DataLayout,
+    LayoutCheck,
     RrefDecoder,
     RrefSubscription,
     XPlaneRrefClient,
+    data_layout,
 )
 
 __all__ = [
+    "CHANNELS",
+    "Channel",
     "DataDecoder",
     "DataLayout",
+    "IMPLAUSIBLE",
+    "LayoutCheck",
     "FGNetFDM",
     "FGNetFDMDecoder",
     "NO_SAMPLE",
@@ -35,9 +48,14 @@ __all__ = [
     "RrefDecoder",
     "RrefSubscription",
     "TelemetrySample",
+    "Timeline",
     "UdpReceiver",
     "XPLANE_11_DATA",
     "XPLANE_12_DATA",
     "XPlaneRrefClient",
+    "data_layout",
+    "parse_accept_from",
+    "plausible",
+    "reason",
     "samples_to_motion",
 ]

@@ -2,10 +2,13 @@
 
 FlightGear's ``--native-fdm`` protocol and JSBSim's ``<output type="FLIGHTGEAR">``
 send one ``FGNetFDM`` struct per UDP datagram, every field in network byte
-order (big-endian; IEEE-754 floats and doubles, 32-bit integers).  Version 24
-(FlightGear ≤ 2020.2, JSBSim's default) is 408 bytes; version 25 (FlightGear ≥
-2020.3, JSBSim ``version="25"``) inserts a 144-byte tank block after
-``fuel_quantity`` and is 552 bytes.  Both are decoded; the encoder writes version 24.
+order (big-endian; IEEE-754 floats and doubles, 32-bit integers).  Version 24 is
+408 bytes and is what every current sender writes: FlightGear's ``net_fdm.hxx``
+(``FG_NET_FDM_VERSION = 24``) and JSBSim ≥ 1.2.2.  Version 25 inserts a 144-byte
+tank block after ``fuel_quantity`` (552 bytes); it was never part of a FlightGear
+release (FlightGear reverted it to 24, JSBSim PR #1234, 2025) and only JSBSim
+1.2.0–1.2.1 sent it, with ``version="25"``.  Both are decoded; the encoder writes
+version 24.
 
 Byte layout, version 24 (offset: C type name[count] — unit)::
 
@@ -51,11 +54,20 @@ Fields motionbase uses, converted to SI in :func:`to_sample`:
   times 0.3048 m/ft.
 - ``phi, theta, psi`` (rad): attitude, intrinsic Z-Y-X.
 - ``phidot, thetadot, psidot`` (rad/s): Euler-angle rates, turned into body
-  rates ``ω = E(φ, θ) · [φ̇, θ̇, ψ̇]`` with the body-frame angular-velocity matrix of
-  :func:`motionbase.rotations.angular_velocity_matrix` (paper 000's ``T_s`` is its inverse).
+  rates ``ω = E(φ, θ) · [φ̇, θ̇, ψ̇]`` (the body-frame angular-velocity matrix of
+  :func:`motionbase.rotations.angular_velocity_matrix`; paper 000's ``T_s`` is its
+  inverse): ``p = φ̇ − ψ̇ sin θ``, ``q = θ̇ cos φ + ψ̇ sin φ cos θ``,
+  ``r = −θ̇ sin φ + ψ̇ cos φ cos θ``, from the packet's own φ and θ (only their
+  sines and cosines matter, never an unwrapped angle).
 - ``cur_time`` (ticks): the sample time when the decoder is told the tick length.
 
 The packet carries no pause flag and no angular acceleration.
+
+A packet whose values are implausible
+(:mod:`~motionbase.live.telemetry.plausibility`: attitude beyond ±4π / pitch
+beyond ±90°, body rates, specific force) is answered with
+:data:`~motionbase.live.telemetry.sample.IMPLAUSIBLE` before the decoder's
+unwrapping state changes, so no single packet can poison later samples.
 """
 
 from __future__ import annotations
@@ -69,7 +81,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from motionbase.errors import ConfigError, DataError
-from motionbase.live.telemetry.sample import TelemetrySample, unwrap_angle
+from motionbase.live.telemetry.plausibility import raw_ok
+from motionbase.live.telemetry.sample import IMPLAUSIBLE, TelemetrySample, unwrap_angle
 from motionbase.rotations import angular_velocity_matrix, euler_rate_matrix
 
 FT = 0.3048  #: m per foot (exact)
@@ -290,11 +303,21 @@ def decode(packet: bytes) -> FGNetFDM | None:
     return FGNetFDM(**values, tank_block=tank_block)
 
 
-# Fields the motion decoder needs: three runs of consecutive floats.
-_ATT = struct.Struct(">3f")  # phi, theta, psi
-_RATES = struct.Struct(">3f")  # phidot, thetadot, psidot
+# Fields the motion decoder needs, at the same offsets in versions 24 and 25.
+_ATT_RATES = struct.Struct(">8f")  # phi, theta, psi, alpha, beta, phidot, thetadot, psidot
 _ACCEL = struct.Struct(">3f")  # A_X_pilot, A_Y_pilot, A_Z_pilot
 _UINT = struct.Struct(">I")
+_OFF_PHI = _OFFSET[VERSION_24]["phi"]
+_OFF_ACCEL = _OFFSET[VERSION_24]["A_X_pilot"]
+assert _OFFSET[VERSION_25]["phi"] == _OFF_PHI and _OFFSET[VERSION_25]["A_X_pilot"] == _OFF_ACCEL
+_HEADER = {PACKET_SIZE[v]: (v.to_bytes(4, "big"), _OFFSET[v]["cur_time"]) for v in (VERSION_24, VERSION_25)}
+
+
+def body_rates(phi: float, theta: float, phidot: float, thetadot: float, psidot: float) -> tuple[float, float, float]:
+    """Body rates p, q, r (rad/s) from Euler angles and Euler-angle rates (rad, rad/s)."""
+    sp, cp = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    return (phidot - psidot * st, thetadot * cp + psidot * sp * ct, -thetadot * sp + psidot * cp * ct)
 
 
 class FGNetFDMDecoder:
@@ -309,7 +332,10 @@ class FGNetFDMDecoder:
 
     The decoder counts the packets it decoded (``sequence``) and keeps roll and
     yaw continuous across ±π (:func:`~motionbase.live.telemetry.sample.unwrap_angle`).
+    Implausible packets give :data:`IMPLAUSIBLE` and change nothing.
     """
+
+    checks_plausibility = True
 
     def __init__(self, time_resolution_s: float | None = None) -> None:
         if time_resolution_s is not None and not (math.isfinite(time_resolution_s) and time_resolution_s > 0):
@@ -319,26 +345,38 @@ class FGNetFDMDecoder:
         self._roll: float | None = None
         self._yaw: float | None = None
 
-    def __call__(self, packet: bytes, received_at: float) -> TelemetrySample | None:
-        version = packet_version(packet)
-        if version is None:
+    @property
+    def carries_clock(self) -> bool:
+        """Whether sample times come from the simulator (``time_resolution_s`` given)."""
+        return self.time_resolution_s is not None
+
+    def __call__(self, packet: bytes, received_at: float):
+        header = _HEADER.get(len(packet))
+        if header is None or packet[:4] != header[0]:
             return None
-        off = _OFFSET[version]
-        attitude_rad = _ATT.unpack_from(packet, off["phi"])
-        euler_rates_rad_s = _RATES.unpack_from(packet, off["phidot"])
-        accel_fps2 = _ACCEL.unpack_from(packet, off["A_X_pilot"])
-        values = attitude_rad + euler_rates_rad_s + accel_fps2
-        if not all(map(math.isfinite, values)):
+        phi, theta, psi, _alpha, _beta, phidot, thetadot, psidot = _ATT_RATES.unpack_from(packet, _OFF_PHI)
+        ax, ay, az = _ACCEL.unpack_from(packet, _OFF_ACCEL)
+        if not all(map(math.isfinite, (phi, theta, psi, phidot, thetadot, psidot, ax, ay, az))):
             return None
         if self.time_resolution_s is None:
             t = float(received_at)
         else:
-            t = _UINT.unpack_from(packet, off["cur_time"])[0] * self.time_resolution_s
+            t = _UINT.unpack_from(packet, header[1])[0] * self.time_resolution_s
+        f = (ax * FT, ay * FT, az * FT)
+        w = body_rates(phi, theta, phidot, thetadot, psidot)
+        if not raw_ok(f, w, (phi, theta, psi), None, t):
+            return IMPLAUSIBLE
         self.sequence += 1
-        self._roll = unwrap_angle(attitude_rad[0], self._roll)
-        self._yaw = unwrap_angle(attitude_rad[2], self._yaw)
-        attitude_rad = (self._roll, attitude_rad[1], self._yaw)
-        return to_sample(attitude_rad, euler_rates_rad_s, accel_fps2, t, received_at, self.sequence)
+        self._roll = roll = unwrap_angle(phi, self._roll)
+        self._yaw = yaw = unwrap_angle(psi, self._yaw)
+        return TelemetrySample(
+            t=float(t),
+            received_at=float(received_at),
+            sequence=self.sequence,
+            specific_force=np.array(f),
+            angular_velocity=np.array(w),
+            attitude=np.array((roll, theta, yaw)),
+        )
 
 
 def to_sample(

@@ -28,27 +28,36 @@ from motionbase.motion import VehicleMotion
 TWO_PI = 2.0 * np.pi
 
 
-class _NoSample:
-    """Marker a decoder returns for a well-formed packet that completes no sample."""
+class _Marker:
+    """A decoder's answer that is not a sample (a singleton per name, falsy)."""
 
-    _instance = None
+    _instances: dict = {}
 
-    def __new__(cls):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
+    def __new__(cls, name: str):
+        if name not in cls._instances:
+            obj = super().__new__(cls)
+            obj._name = name
+            cls._instances[name] = obj
+        return cls._instances[name]
 
     def __repr__(self) -> str:
-        return "NO_SAMPLE"
+        return self._name
 
     def __bool__(self) -> bool:
         return False
+
+    def __reduce__(self):
+        return (_Marker, (self._name,))
 
 
 #: Returned by a decoder for a valid packet that yields no sample yet (an X-Plane
 #: RREF packet carrying only part of the subscribed datarefs, a DATA packet
 #: without the groups the layout needs).  ``None`` means malformed.
-NO_SAMPLE = _NoSample()
+NO_SAMPLE = _Marker("NO_SAMPLE")
+
+#: Returned by a decoder for a well-formed packet whose values no aircraft can have
+#: (:mod:`motionbase.live.telemetry.plausibility`); the decoder's state is left as it was.
+IMPLAUSIBLE = _Marker("IMPLAUSIBLE")
 
 
 def unwrap_angle(angle: float, previous: float | None) -> float:

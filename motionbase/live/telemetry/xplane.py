@@ -40,11 +40,14 @@ psi``                                            made continuous across ±180°/
 =======================================  ======  =============================================
 
 The g-loads are forces over weight in X-Plane's aircraft axes (x right, y up,
-z aft), so ``g_nrml = 1`` in level flight and ``g_axil`` is positive when the
-aircraft decelerates; hence the signs above (``g0 = 9.80665`` m/s²).  The axial
-and side signs follow that axis convention and should be confirmed once on a
-live X-Plane (full throttle on the runway must give ``f_x > 0``); each
-channel's factor is data (:class:`RrefChannel`), so a correction is one number.
+z aft), so ``g_nrml = 1`` in level flight and ``g_axil`` is negative on a take-off
+roll; hence the signs above (``g0 = 9.80665`` m/s²).  Every channel's unit, sign
+and the sources establishing it are one row of
+:data:`motionbase.live.telemetry.channels.CHANNELS`; the subscription and the
+DATA layouts are built from that table.  RREF is the recommended X-Plane source:
+its dataref signs are established, and it carries the pause flag and angular
+accelerations.
+
 The running time is a float32: above 2¹⁷ s (36 h of X-Plane uptime) its
 resolution exceeds 15 ms and consecutive frames may share a time stamp.
 
@@ -67,9 +70,18 @@ Groups used (:class:`DataLayout`; slots counted from 0)::
                                                            X-Plane 12: P, Q, R deg/s
        17  pitch, roll, true heading, magnetic heading     slots 0, 1, 2 (deg)
 
-The g-loads have the same meaning and signs as the RREF datarefs.  Group 16's
-order and unit changed with X-Plane 12; pick :data:`XPLANE_11_DATA` or
-:data:`XPLANE_12_DATA` accordingly.  DATA carries no pause flag.
+The g-loads are read with the RREF datarefs' signs, which for DATA are
+*contested* (ArduPilot and QGroundControl use the opposite axial sign; see
+:mod:`~motionbase.live.telemetry.channels`).  Group 16's order and unit changed
+with X-Plane 12, and nothing in a DATA packet says which version sent it: the
+version must be given (``xplane-data://HOST:PORT?version=11|12``,
+:data:`XPLANE_11_DATA` / :data:`XPLANE_12_DATA`).  :class:`DataDecoder` then checks
+it against the motion (:class:`LayoutCheck`: group 16 against the rate of change
+of group 17) and refuses the stream, with a one-line error, when they disagree.
+DATA carries no pause flag.
+
+Every decoder rejects values no aircraft can have
+(:mod:`~motionbase.live.telemetry.plausibility`) before they touch its state.
 """
 
 from __future__ import annotations
@@ -83,12 +95,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from motionbase.errors import ConfigError
-from motionbase.live.telemetry.sample import NO_SAMPLE, TelemetrySample, unwrap_angle
+from motionbase.live.telemetry import plausibility as pl
+from motionbase.live.telemetry.channels import DEG, Channel, channels_for
+from motionbase.live.telemetry.fgnetfdm import body_rates
+from motionbase.live.telemetry.sample import IMPLAUSIBLE, NO_SAMPLE, TelemetrySample, unwrap_angle
 from motionbase.live.telemetry.udp import LOOPBACK, ReceiverStats, UdpReceiver
 from motionbase.motion import STANDARD_GRAVITY
 
 XPLANE_PORT = 49000  #: X-Plane's UDP receive port
-DEG = math.pi / 180.0
 DATAREF_FIELD_BYTES = 400
 RREF_REQUEST_SIZE = 5 + 4 + 4 + DATAREF_FIELD_BYTES  # 413
 DATA_GROUP_BYTES = 36
@@ -132,23 +146,32 @@ class RrefChannel:
 
 
 G = STANDARD_GRAVITY
-#: The datarefs of the module docstring, in subscription order.
-DEFAULT_CHANNELS: tuple[RrefChannel, ...] = (
-    RrefChannel("sim/flightmodel/forces/g_axil", "specific_force", 0, -G),
-    RrefChannel("sim/flightmodel/forces/g_side", "specific_force", 1, G),
-    RrefChannel("sim/flightmodel/forces/g_nrml", "specific_force", 2, -G),
-    RrefChannel("sim/flightmodel/position/P", "angular_velocity", 0, DEG),
-    RrefChannel("sim/flightmodel/position/Q", "angular_velocity", 1, DEG),
-    RrefChannel("sim/flightmodel/position/R", "angular_velocity", 2, DEG),
-    RrefChannel("sim/flightmodel/position/P_dot", "angular_acceleration", 0, DEG),
-    RrefChannel("sim/flightmodel/position/Q_dot", "angular_acceleration", 1, DEG),
-    RrefChannel("sim/flightmodel/position/R_dot", "angular_acceleration", 2, DEG),
-    RrefChannel("sim/flightmodel/position/phi", "attitude", 0, DEG),
-    RrefChannel("sim/flightmodel/position/theta", "attitude", 1, DEG),
-    RrefChannel("sim/flightmodel/position/psi", "attitude", 2, DEG),
-    RrefChannel("sim/time/paused", "paused", 0, 1.0),
-    RrefChannel("sim/time/total_running_time_sec", "time", 0, 1.0),
+#: The datarefs of the module docstring, in subscription order (the ``rref`` rows of
+#: :data:`motionbase.live.telemetry.channels.CHANNELS`).
+DEFAULT_CHANNELS: tuple[RrefChannel, ...] = tuple(
+    RrefChannel(c.name, c.quantity, c.component, c.factor) for c in channels_for("rref")
 )
+
+#: Where each quantity starts in the decoder's flat list of values.
+_FLAT = {"specific_force": 0, "angular_velocity": 3, "attitude": 6, "angular_acceleration": 9, "paused": 12, "time": 13}
+
+#: Largest plausible |SI value| per (quantity, component); see :mod:`~motionbase.live.telemetry.plausibility`.
+_BOUND = {
+    ("specific_force", 0): pl.MAX_PLAUSIBLE_SPECIFIC_FORCE,
+    ("specific_force", 1): pl.MAX_PLAUSIBLE_SPECIFIC_FORCE,
+    ("specific_force", 2): pl.MAX_PLAUSIBLE_SPECIFIC_FORCE,
+    ("angular_velocity", 0): pl.MAX_PLAUSIBLE_RATE,
+    ("angular_velocity", 1): pl.MAX_PLAUSIBLE_RATE,
+    ("angular_velocity", 2): pl.MAX_PLAUSIBLE_RATE,
+    ("angular_acceleration", 0): pl.MAX_PLAUSIBLE_ANGULAR_ACCELERATION,
+    ("angular_acceleration", 1): pl.MAX_PLAUSIBLE_ANGULAR_ACCELERATION,
+    ("angular_acceleration", 2): pl.MAX_PLAUSIBLE_ANGULAR_ACCELERATION,
+    ("attitude", 0): pl.MAX_PLAUSIBLE_RAW_ANGLE,
+    ("attitude", 1): pl.MAX_PLAUSIBLE_PITCH,
+    ("attitude", 2): pl.MAX_PLAUSIBLE_RAW_ANGLE,
+    ("paused", 0): math.inf,
+    ("time", 0): pl.MAX_PLAUSIBLE_TIME,
+}
 
 
 @dataclass(frozen=True)
@@ -206,15 +229,27 @@ class RrefDecoder:
     keeps the latest value of every channel and returns a sample from each
     datagram once every channel has been heard at least once (before that:
     :data:`NO_SAMPLE`).  A datagram with a non-finite value, or none of our
-    indices, is malformed (None).  Without a ``time`` channel the sample time is
+    indices, is malformed (None).  A datagram with any value beyond its
+    plausibility bound (:mod:`~motionbase.live.telemetry.plausibility`) is
+    :data:`IMPLAUSIBLE` and none of its values is kept, so a garbage value never
+    persists into later samples.  Without a ``time`` channel the sample time is
     the receive time.
     """
 
+    checks_plausibility = True
+
     def __init__(self, subscription: RrefSubscription = RrefSubscription()) -> None:
         self.subscription = subscription
-        self._slot = {subscription.index(k): k for k in range(len(subscription.channels))}
-        self._values = [math.nan] * len(subscription.channels)
-        self._heard = [False] * len(subscription.channels)
+        channels = subscription.channels
+        self._slot = {subscription.index(k): k for k in range(len(channels))}
+        self._bound = [_BOUND[(c.quantity, c.component)] for c in channels]
+        self._factor = [c.factor for c in channels]
+        self._dest = [_FLAT[c.quantity] + c.component for c in channels]
+        self._has_accel = any(c.quantity == "angular_acceleration" for c in channels)
+        self._has_paused = any(c.quantity == "paused" for c in channels)
+        self._values = [math.nan] * len(channels)
+        self._heard = [False] * len(channels)
+        self._missing = len(channels)
         self.sequence = 0
         self._roll: float | None = None
         self._yaw: float | None = None
@@ -223,49 +258,50 @@ class RrefDecoder:
         """Forget every value (after a re-subscription to a restarted X-Plane)."""
         self._values = [math.nan] * len(self._values)
         self._heard = [False] * len(self._heard)
+        self._missing = len(self._heard)
 
     def __call__(self, packet: bytes, received_at: float):
         pairs = decode_rref(packet)
         if pairs is None:
             return None
-        updates = [(self._slot[i], v) for i, v in pairs if i in self._slot]
-        if not updates or not all(math.isfinite(v) for _, v in updates):
+        slot, bound, factor = self._slot, self._bound, self._factor
+        updates = [(slot[i], v) for i, v in pairs if i in slot]
+        if not updates:
             return None
+        for _k, v in updates:
+            if not math.isfinite(v):
+                return None
         for k, v in updates:
-            self._values[k] = v
-            self._heard[k] = True
-        if not all(self._heard):
+            if not abs(v * factor[k]) <= bound[k]:
+                return IMPLAUSIBLE
+        values, heard = self._values, self._heard
+        for k, v in updates:
+            values[k] = v
+            if not heard[k]:
+                heard[k] = True
+                self._missing -= 1
+        if self._missing:
             return NO_SAMPLE
         self.sequence += 1
         return self._sample(received_at)
 
     def _sample(self, received_at: float) -> TelemetrySample:
-        out = {"specific_force": np.zeros(3), "angular_velocity": np.zeros(3), "attitude": np.zeros(3)}
-        accel, paused, t = None, None, float(received_at)
-        for channel, value in zip(self.subscription.channels, self._values):
-            si = value * channel.factor
-            if channel.quantity == "paused":
-                paused = si >= 0.5
-            elif channel.quantity == "time":
-                t = si
-            elif channel.quantity == "angular_acceleration":
-                if accel is None:
-                    accel = np.zeros(3)
-                accel[channel.component] = si
-            else:
-                out[channel.quantity][channel.component] = si
-        att = out["attitude"]
-        self._roll = att[0] = unwrap_angle(att[0], self._roll)
-        self._yaw = att[2] = unwrap_angle(att[2], self._yaw)
+        # One flat list: 0-2 specific force, 3-5 rates, 6-8 attitude, 9-11 angular acceleration, 12 paused, 13 time.
+        flat = [0.0] * 14
+        flat[13] = float(received_at)
+        for dest, factor, value in zip(self._dest, self._factor, self._values):
+            flat[dest] = value * factor
+        roll = self._roll = unwrap_angle(flat[6], self._roll)
+        yaw = self._yaw = unwrap_angle(flat[8], self._yaw)
         return TelemetrySample(
-            t=t,
+            t=flat[13],
             received_at=float(received_at),
             sequence=self.sequence,
-            specific_force=out["specific_force"],
-            angular_velocity=out["angular_velocity"],
-            attitude=att,
-            angular_acceleration=accel,
-            paused=paused,
+            specific_force=np.array(flat[0:3]),
+            angular_velocity=np.array(flat[3:6]),
+            attitude=np.array((roll, flat[7], yaw)),
+            angular_acceleration=np.array(flat[9:12]) if self._has_accel else None,
+            paused=(flat[12] >= 0.5) if self._has_paused else None,
         )
 
 
@@ -296,7 +332,8 @@ class XPlaneRrefClient:
     clock : callable
         Monotonic clock, s.
 
-    Only datagrams from X-Plane's address are accepted (the receiver's source filter).
+    Only datagrams from X-Plane's address are accepted (the receiver's source
+    filter), and from the port of the first plausible answer on (the sender lock).
     """
 
     def __init__(
@@ -314,7 +351,10 @@ class XPlaneRrefClient:
         self.subscription = subscription
         self.resubscribe_after_s = float(resubscribe_after_s)
         self.decoder = RrefDecoder(subscription)
-        self.receiver = UdpReceiver(self.decoder, port=port, host=host, source=self.xplane_address[0], clock=clock)
+        # Only X-Plane's address, and the port it answers from once known.
+        self.receiver = UdpReceiver(
+            self.decoder, port=port, host=host, source=self.xplane_address[0], lock_first_sender=True, clock=clock
+        )
         self.last_request_at: float | None = None
         self.subscriptions_sent = 0
 
@@ -327,6 +367,7 @@ class XPlaneRrefClient:
         now = self.receiver.clock() if now is None else float(now)
         if self.last_request_at is not None:
             self.decoder.reset()  # values from before the silence are not this frame's
+            self.receiver.unlock()  # a restarted X-Plane may answer from another port (its IP is still required)
         for request in self.subscription.requests():
             self.receiver.send(request, self.xplane_address)
         self.last_request_at = now
@@ -359,35 +400,51 @@ class XPlaneRrefClient:
 
 @dataclass(frozen=True)
 class DataLayout:
-    """Where a DATA packet keeps the motion quantities (groups and 0-based slots).
+    """Where a DATA packet keeps the motion quantities: the DATA rows of
+    :data:`~motionbase.live.telemetry.channels.CHANNELS` for one X-Plane version.
 
-    ``load_slots`` are the (axial, side, normal) g-load slots of ``load_group``;
-    ``rate_slots`` the (p, q, r) slots of ``rate_group`` with ``rate_factor`` to
-    rad/s; ``attitude_slots`` the (roll, pitch, heading) slots of
-    ``attitude_group`` in degrees; ``time_group``/``time_slot`` the optional clock.
+    ``channels`` feed specific force, body rates and attitude (all required) and
+    optionally ``time`` (a group that may be absent: then the receive time is used).
     """
 
     name: str
-    load_group: int = 4
-    load_slots: tuple[int, int, int] = (5, 6, 4)
-    load_factors: tuple[float, float, float] = (-G, G, -G)
-    rate_group: int = 16
-    rate_slots: tuple[int, int, int] = (1, 0, 2)
-    rate_factor: float = 1.0
-    attitude_group: int = 17
-    attitude_slots: tuple[int, int, int] = (1, 0, 2)
-    time_group: int | None = 1
-    time_slot: int = 1
+    version: int
+    channels: tuple[Channel, ...]
 
     @property
-    def required_groups(self) -> tuple[int, int, int]:
-        return (self.load_group, self.rate_group, self.attitude_group)
+    def required_groups(self) -> tuple[int, ...]:
+        return tuple(sorted({c.group for c in self.channels if c.quantity != "time"}))
+
+    @property
+    def time_channel(self) -> Channel | None:
+        return next((c for c in self.channels if c.quantity == "time"), None)
 
 
 #: X-Plane 10 and 11: group 16 is Q, P, R in rad/s.
-XPLANE_11_DATA = DataLayout("X-Plane 11")
+XPLANE_11_DATA = DataLayout("X-Plane 11", 11, channels_for("data11"))
 #: X-Plane 12: group 16 is P, Q, R in deg/s.
-XPLANE_12_DATA = DataLayout("X-Plane 12", rate_slots=(0, 1, 2), rate_factor=DEG)
+XPLANE_12_DATA = DataLayout("X-Plane 12", 12, channels_for("data12"))
+#: The layouts by X-Plane version (``xplane-data://HOST:PORT?version=11|12``).
+DATA_LAYOUTS = {11: XPLANE_11_DATA, 12: XPLANE_12_DATA}
+
+
+def data_layout(version: int | str) -> DataLayout:
+    """The layout for ``version`` (11 or 12; 10 reads as 11).
+
+    Raises
+    ------
+    ConfigError
+        Anything else (naming ``source``).
+    """
+    try:
+        v = int(str(version).strip())
+    except ValueError:
+        v = None
+    if v == 10:
+        v = 11
+    if v not in DATA_LAYOUTS:
+        raise ConfigError(f"source: xplane-data version must be 11 or 12 (X-Plane's major version), got {version!r}")
+    return DATA_LAYOUTS[v]
 
 
 def decode_data(packet: bytes) -> dict[int, tuple[float, ...]] | None:
@@ -403,48 +460,149 @@ def decode_data(packet: bytes) -> dict[int, tuple[float, ...]] | None:
     return groups
 
 
+def _wrap(a: float) -> float:
+    return a - 2.0 * math.pi * round(a / (2.0 * math.pi))
+
+
+class LayoutCheck:
+    """Tells X-Plane 11's DATA group 16 from X-Plane 12's by the motion itself.
+
+    A DATA packet does not say which X-Plane sent it: both versions send group 16
+    (angular velocities) with the same index, only its slot order and unit differ
+    (X-Plane 11: Q, P, R rad/s; 12: P, Q, R deg/s; ArduPilot asks X-Plane for
+    ``sim/version/xplane_internal_version`` by RREF, QGroundControl asks the
+    user).  So the version must be given, and this check compares it with the
+    data: the body rates implied by the change of group 17's attitude between
+    consecutive packets are matched against group 16 read both ways.  Once
+    ``min_samples`` packets with rotation above ``min_rate`` rad/s (and below the
+    plausible 20 rad/s) have been seen,
+    a layout whose squared error is ``ratio`` times smaller than the other's is
+    the one detected.  At rest nothing can be told, and nothing is claimed.
+    """
+
+    def __init__(self, min_samples: int = 20, min_rate: float = 0.05, ratio: float = 0.1) -> None:
+        self.min_samples, self.min_rate, self.ratio = min_samples, min_rate, ratio
+        self.errors = {11: 0.0, 12: 0.0}
+        self.samples = 0
+        self.detected: int | None = None
+        self._prev: tuple[float, float, float, float] | None = None
+
+    def update(self, t: float, attitude: tuple[float, float, float], slots: tuple[float, float, float]) -> int | None:
+        """Feed one plausible packet (time s, raw attitude rad, group 16 slots 0-2); the detected version or None."""
+        prev, self._prev = self._prev, (t, *attitude)
+        if self.detected is not None or prev is None:
+            return self.detected
+        dt = t - prev[0]
+        if not 0.004 <= dt <= 0.25:
+            return None
+        phi, theta = prev[1] + 0.5 * _wrap(attitude[0] - prev[1]), 0.5 * (attitude[1] + prev[2])
+        rates = body_rates(
+            phi,
+            theta,
+            _wrap(attitude[0] - prev[1]) / dt,
+            (attitude[1] - prev[2]) / dt,
+            _wrap(attitude[2] - prev[3]) / dt,
+        )
+        peak = max(map(abs, rates))
+        if not self.min_rate <= peak <= pl.MAX_PLAUSIBLE_RATE:  # at rest, or attitude jumps no aircraft makes
+            return None
+        read = {11: (slots[1], slots[0], slots[2]), 12: (slots[0] * DEG, slots[1] * DEG, slots[2] * DEG)}
+        for version, w in read.items():
+            self.errors[version] += sum((a - b) ** 2 for a, b in zip(w, rates))
+        self.samples += 1
+        if self.samples >= self.min_samples:
+            e11, e12 = self.errors[11], self.errors[12]
+            if e11 < self.ratio * e12:
+                self.detected = 11
+            elif e12 < self.ratio * e11:
+                self.detected = 12
+        return self.detected
+
+
 class DataDecoder:
     """DATA packets → :class:`TelemetrySample` (layout per X-Plane version).
 
     A packet without the layout's g-load, rate and attitude groups gives
     :data:`NO_SAMPLE`; a non-finite or unused (−999) value where the layout
-    expects data makes it malformed.
+    expects data makes it malformed; values beyond the plausibility bounds give
+    :data:`IMPLAUSIBLE` (before the unwrapping state changes).
+
+    The version cannot be read from a packet (see :class:`LayoutCheck`), so it is
+    given.  With ``check_layout`` the decoder compares it with the motion; once
+    the data shows the other version's group 16, every later packet is refused
+    (None, counted in :attr:`layout_mismatches`) and :attr:`error` says so in one
+    line: wrong rates 57 times too large are worse than no telemetry.
     """
 
-    def __init__(self, layout: DataLayout = XPLANE_11_DATA) -> None:
+    checks_plausibility = True
+
+    def __init__(self, layout: DataLayout = XPLANE_11_DATA, check_layout: bool = True) -> None:
         self.layout = layout
         self.sequence = 0
         self._roll: float | None = None
         self._yaw: float | None = None
+        self._required = layout.required_groups
+        self._time = layout.time_channel
+        slot_of = {(c.quantity, c.component): c for c in layout.channels}
+        self._plan = [[slot_of[(q, k)] for k in range(3)] for q in ("specific_force", "angular_velocity", "attitude")]
+        rate_group = self._plan[1][0].group
+        self._rate_group = rate_group
+        self.check = LayoutCheck() if check_layout else None
+        #: Packets refused because the data showed the other X-Plane version's layout.
+        self.layout_mismatches = 0
+        #: One-line description of a detected layout mismatch, else None.
+        self.error: str | None = None
 
     def __call__(self, packet: bytes, received_at: float):
         groups = decode_data(packet)
         if groups is None:
             return None
-        lay = self.layout
-        if not all(g in groups for g in lay.required_groups):
-            return NO_SAMPLE
-        load_g = [groups[lay.load_group][s] for s in lay.load_slots]
-        rates = [groups[lay.rate_group][s] for s in lay.rate_slots]
-        attitude_deg = [groups[lay.attitude_group][s] for s in lay.attitude_slots]
-        t = float(received_at)
-        if lay.time_group is not None and lay.time_group in groups:
-            t = groups[lay.time_group][lay.time_slot]
-        used = (*load_g, *rates, *attitude_deg, t)
-        if not all(math.isfinite(v) and v != UNUSED_SLOT for v in used):
+        if self.error is not None:
+            self.layout_mismatches += 1
             return None
+        for g in self._required:
+            if g not in groups:
+                return NO_SAMPLE
+        vectors = []
+        for row in self._plan:
+            raw = [groups[c.group][c.slot] for c in row]
+            for v in raw:
+                if not math.isfinite(v) or v == UNUSED_SLOT:
+                    return None
+            vectors.append([v * c.factor for v, c in zip(raw, row)])
+        f, w, att = vectors
+        t = float(received_at)
+        tc = self._time
+        if tc is not None and tc.group in groups:
+            t = groups[tc.group][tc.slot]
+            if not math.isfinite(t) or t == UNUSED_SLOT:
+                return None
+        if not pl.raw_ok(f, w, att, None, t):
+            return IMPLAUSIBLE
+        if self.check is not None:
+            detected = self.check.update(t, tuple(att), groups[self._rate_group][:3])
+            if detected is not None and detected != self.layout.version:
+                self.error = (
+                    f"source: xplane-data version={self.layout.version} but the motion matches X-Plane {detected}'s "
+                    f"DATA layout (group 16); use ?version={detected}"
+                )
+                self.layout_mismatches += 1
+                return None
         self.sequence += 1
-        att = np.array(attitude_deg) * DEG
         self._roll = att[0] = unwrap_angle(att[0], self._roll)
         self._yaw = att[2] = unwrap_angle(att[2], self._yaw)
         return TelemetrySample(
             t=float(t),
             received_at=float(received_at),
             sequence=self.sequence,
-            specific_force=np.array(load_g) * np.array(lay.load_factors),
-            angular_velocity=np.array(rates) * lay.rate_factor,
-            attitude=att,
+            specific_force=np.array(f),
+            angular_velocity=np.array(w),
+            attitude=np.array(att),
         )
+
+    def diagnostics(self) -> dict:
+        """Counters for the source's stats: ``layout_mismatches`` and ``error``."""
+        return {"layout_mismatches": self.layout_mismatches, "error": self.error}
 
 
 def encode_data(groups: Mapping[int, tuple[float, ...]]) -> bytes:
