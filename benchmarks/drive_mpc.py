@@ -29,10 +29,10 @@ import time
 import numpy as np
 
 from motionbase.cueing import algorithm as cueing_algorithm
-from motionbase.live.loop import REST_INPUT, drive
+from motionbase.live.loop import drive
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import open_source
-from motionbase.live.stewart_stage import StewartStage
+from motionbase.live.stewart_stage import REST_INPUT, StewartStage
 from motionbase.live.timing import sleep_until
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.vehicle import load_vehicle_motion

@@ -56,23 +56,17 @@ from motionbase.live import safety as sf
 from motionbase.live.loop_stats import StreamingStat
 from motionbase.live.sinks import ActuatorRange, Sink, SinkGroup
 from motionbase.live.sources import LiveSource
-from motionbase.live.stewart_stage import OFF_LOOP_ALGORITHMS, REST_INPUT, StewartStage, off_loop_rate
 from motionbase.live.telemetry import plausibility
 from motionbase.live.telemetry.plausibility import plausible
 from motionbase.live.telemetry.sample import TelemetrySample
-from motionbase.live.timing import LOOP_CLOCK, sleep_until
-from motionbase.platform.rig import StewartRig
+from motionbase.live.timing import LOOP_CLOCK, reduce_timer_slack, sleep_until
 
 __all__ = [
     "ESTOP_REASON",
-    "OFF_LOOP_ALGORITHMS",
     "InterruptedBeforeStart",
-    "REST_INPUT",
     "DriveStats",
     "RigStage",
     "drive",
-    "off_loop_rate",
-    "plausible",
     "write_stats",
 ]
 
@@ -85,7 +79,7 @@ DISPLAY_INTERVAL_S = 0.5
 #: Ticks the safety stage must report "parked" before the loop ends: the second confirms that the
 #: parked setpoint has been written to the sink at least once after the stage reached it.
 PARKED_TICKS_TO_STOP = 2
-#: The next deadline is the first grid point at least this fraction of a period after a tick's end.
+#: The next deadline is the first grid point at least this fraction of a period after a tick's start.
 MIN_GAP_PERIODS = 0.5
 #: A tick starting more than this fraction of a period after its deadline is late.
 LATE_PERIODS = 0.5
@@ -258,7 +252,7 @@ def drive(
     stage: RigStage,
     source: LiveSource,
     sinks: Sink | Sequence[Sink] | None = None,
-    *legacy: Any,
+    *,
     rate_hz: float = 500.0,
     duration_s: float | None = None,
     feedback: Any = None,
@@ -266,7 +260,6 @@ def drive(
     on_tick: Callable[[DriveStats, float], None] | None = None,
     on_event: Callable[[str], None] | None = None,
     clock: Callable[[], float] = LOOP_CLOCK,
-    safety_model: sf.SafetyModel | None = None,
 ) -> DriveStats:
     """Run the fixed-rate loop until ``duration_s``, the end of a replay, Ctrl-C or a fault; then park.
 
@@ -274,7 +267,6 @@ def drive(
     ----------
     stage : RigStage
         The rig's chain (:class:`~motionbase.live.stewart_stage.StewartStage`, the rotary stage).
-        The earlier form ``drive(rig, cueing, source, sink, safety_model=...)`` builds a StewartStage.
     source : LiveSource
     sinks : a Sink (one, or a group from :func:`motionbase.live.sinks.open_sinks`), or a list of them.
     rate_hz : loop rate, :data:`MIN_RATE_HZ` to :data:`MAX_RATE_HZ`.
@@ -293,7 +285,7 @@ def drive(
     Raises
     ------
     ConfigError
-        ``rate_hz`` or ``duration_s`` out of range (or, building a StewartStage, what it refuses).
+        ``rate_hz`` or ``duration_s`` out of range.
     Exception
         An error in the loop (the source, the stage) is raised after the rig has parked.
     """
@@ -301,15 +293,11 @@ def drive(
         raise ConfigError(f"rate_hz: must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, got {rate_hz:g}")
     if duration_s is not None and not duration_s > 0:
         raise ConfigError(f"duration_s: must be positive, got {duration_s:g}")
-    if isinstance(stage, StewartRig):  # drive(rig, cueing, source, sink): the Stewart stage of that rig
-        rig, cueing, source, sinks = stage, source, sinks, (legacy[0] if legacy else None)
-        stage = StewartStage(rig, cueing, rate_hz=rate_hz, safety_model=safety_model)
-    elif legacy or safety_model is not None:
-        raise TypeError("drive(stage, source, sinks, ...): the safety model belongs to the stage")
     sink: Sink = SinkGroup(sinks) if isinstance(sinks, (list, tuple)) else sinks
     timeout = stage.safety_model.telemetry_timeout
     stats = DriveStats(rate_hz=rate_hz)
     failure: BaseException | None = None
+    reduce_timer_slack()
     try:
         try:
             stage.warm_up()
@@ -448,8 +436,10 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
             on_tick(stats, now - start)
         end = clock()
         stats.work.add(end - now)
-        # The next deadline: the first grid point at least half a period from now, never the one just missed.
-        k_next = max(k + 1, math.ceil((end + gap - start) / dt))
+        # The next deadline: the first grid point at least half a period after this tick began and not
+        # before it ended -- so ticks never fire back to back to catch up, and a tick that merely woke a
+        # little late keeps the grid (skipped grid points are counted as missed ticks).
+        k_next = max(k + 1, math.ceil((max(now + gap, end) - start) / dt))
         stats.missed_ticks += k_next - k - 1
         k = k_next
         deadline = start + k * dt

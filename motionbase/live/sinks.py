@@ -54,7 +54,9 @@ Log files
 (:class:`motionbase.errors.ConfigError`) unless ``force`` (``?force=1``, or
 ``open_sinks(..., force=True)``).  With ``force`` the log is written to a new
 hidden file next to ``PATH`` that replaces ``PATH`` when the first row is written,
-so a run that fails to start leaves the old file byte for byte as it was.
+so a run that fails to start leaves the old file byte for byte as it was.  A path
+that exists but is not a regular file (``/dev/null``, a FIFO another program
+reads) is written to as it is, never replaced.
 Rows are buffered and written ``flush_every`` (16) at a time, each batch in one
 ``write()`` of whole lines: a SIGKILL loses at most the last 15 rows and never
 leaves a partial line.
@@ -402,6 +404,8 @@ class LogFileSink(Sink):
     def _check_path(self) -> None:
         if self.path.is_dir():
             raise ConfigError(f"sink: file:{self.path} is a folder")
+        if self.path.exists() and not self.path.is_file():
+            return  # a device or a pipe (/dev/null, a FIFO read by another program): written to, never replaced
         if self.path.exists() and not self.force:
             raise ConfigError(
                 f"sink: file:{self.path} exists; refusing to overwrite it (use file:{self.path}?force=1 to replace it)"
@@ -419,7 +423,9 @@ class LogFileSink(Sink):
             return
         self._check_path()
         try:
-            if self.path.exists():  # force: a new file, moved over the old one at the first row
+            if self.path.exists() and not self.path.is_file():  # a device or a pipe: write to it
+                self._fd = os.open(self.path, os.O_WRONLY)
+            elif self.path.exists():  # force: a new file, moved over the old one at the first row
                 fd, temp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent)
                 self._fd, self._temp = fd, Path(temp)
             else:

@@ -17,11 +17,11 @@ from motionbase.cueing import mpc
 from motionbase.cueing.algorithm import for_rig, load_cueing
 from motionbase.errors import ConfigError
 from motionbase.live import cueing_worker as cw
-from motionbase.live.loop import REST_INPUT, drive, off_loop_rate
+from motionbase.live.loop import drive
 from motionbase.live.safety import SafetyModel
 from motionbase.live.sinks import open_sink, read_actuator_log
 from motionbase.live.sources import ReplaySource
-from motionbase.live.stewart_stage import StewartStage
+from motionbase.live.stewart_stage import REST_INPUT, StewartStage, off_loop_rate
 from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
 from motionbase.rotations import euler_to_matrix, matrix_to_euler
 from motionbase.vehicle.logfile import write_motion

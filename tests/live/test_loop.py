@@ -327,9 +327,6 @@ def test_bad_sinks_and_rates(electric):
         open_sink("carrier-pigeon://x", electric)
     with pytest.raises(ConfigError, match="^rate_hz: must be between 60 and 1000 Hz"):
         drive(stewart(electric, 500), None, None, rate_hz=5000)
-    # The earlier form drive(rig, cueing, source, sink) still builds the rig's StewartStage.
-    with pytest.raises(ConfigError, match="^rate_hz: must be between 60 and 1000 Hz"):
-        drive(electric, wo.load_washout("paper-000"), None, None, rate_hz=5000)
 
 
 def test_drive_cli_errors_are_one_line(tmp_path):

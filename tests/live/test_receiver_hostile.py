@@ -22,7 +22,7 @@ from motionbase.live.sources import open_source
 from motionbase.live.telemetry import fgnetfdm, plausibility, xplane
 from motionbase.live.telemetry.channels import CHANNELS
 from motionbase.live.telemetry.sample import IMPLAUSIBLE, NO_SAMPLE, TelemetrySample
-from motionbase.live.telemetry.udp import OUTCOMES, Timeline, UdpReceiver, parse_accept_from
+from motionbase.live.telemetry.udp import LOCK_CONFIRM_SAMPLES, OUTCOMES, Timeline, UdpReceiver, parse_accept_from
 from motionbase.motion import STANDARD_GRAVITY as G
 
 LOCAL = "127.0.0.1"
@@ -66,6 +66,17 @@ def drain(receiver, now=None, until=None, timeout=2.0):
     return out
 
 
+def lock_to(receiver, sender, packet=None):
+    """Send the streak of plausible samples that takes the sender lock; the sample delivered."""
+    unconfirmed = receiver.stats.unconfirmed
+    for _ in range(LOCK_CONFIRM_SAMPLES):
+        sender.sendto(packet or fdm(), receiver.address)
+    got = drain(receiver, until=lambda r: r.stats.accepted >= 1)
+    assert receiver.locked_to == f"{LOCAL}:{sender.getsockname()[1]}"
+    assert receiver.stats.unconfirmed == unconfirmed + LOCK_CONFIRM_SAMPLES - 1
+    return got
+
+
 def check_invariant(stats):
     assert stats.received == sum(getattr(stats, k) for k in OUTCOMES) == stats.outcomes_total()
 
@@ -81,8 +92,11 @@ def test_flood_polls_stay_within_the_packet_budget_and_counters_add_up(sockets, 
     with UdpReceiver(
         fgnetfdm.FGNetFDMDecoder(), lock_first_sender=lock, max_packets_per_poll=budget, receive_buffer_bytes=1 << 20
     ) as rx:
-        real.sendto(fdm(), rx.address)
-        first = drain(rx, until=lambda r: r.stats.accepted == 1)
+        if lock:
+            first = lock_to(rx, real)
+        else:
+            real.sendto(fdm(), rx.address)
+            first = drain(rx, until=lambda r: r.stats.accepted == 1)
         assert len(first) == 1 and rx.locked_to == (f"{LOCAL}:{real.getsockname()[1]}" if lock else None)
         kinds = [
             lambda: rng.bytes(int(rng.integers(0, 700))),  # garbage
@@ -126,7 +140,7 @@ def test_flood_polls_stay_within_the_packet_budget_and_counters_add_up(sockets, 
         assert st.received > n_flood // 4  # most of the flood was read (not all: the kernel may drop some)
         if lock:
             # Everything from the flooder is refused before decoding; only the real sender's datagrams are decoded.
-            assert st.filtered >= st.received - n_flood // 50 - 1
+            assert st.filtered >= st.received - n_flood // 50 - LOCK_CONFIRM_SAMPLES
             assert st.filtered > 0
         else:
             assert st.filtered == 0
@@ -161,11 +175,12 @@ def test_net_fdm_duplicates_in_one_poll_are_stale_not_out_of_order(sockets):
     """Receive-time samples: each datagram has its own stamp, so a poll's older ones are stale."""
     sender = sockets()
     with UdpReceiver(fgnetfdm.FGNetFDMDecoder(), max_poll_s=1.0) as rx:
+        lock_to(rx, sender)
         for _ in range(3):
             sender.sendto(fdm(), rx.address)
         time.sleep(0.05)
         s = rx.poll()
-        assert s is not None and rx.stats.stale == 2 and rx.stats.out_of_order == 0 and rx.stats.accepted == 1
+        assert s is not None and rx.stats.stale == 2 and rx.stats.out_of_order == 0 and rx.stats.accepted == 2
 
 
 # ----------------------------------------------------------------------------- who may talk
@@ -179,9 +194,7 @@ def test_first_plausible_sender_locks_and_a_second_sender_moves_nothing(sockets)
         garbler.sendto(fdm(f=(1e5, 0, 0)), rx.address)
         drain(rx, until=lambda r: r.stats.received == 2)
         assert rx.locked_to is None and rx.stats.malformed == 1 and rx.stats.implausible == 1
-        real.sendto(fdm(f=(0.0, 0.0, -G)), rx.address)
-        drain(rx, until=lambda r: r.stats.accepted == 1)
-        assert rx.locked_to == f"{LOCAL}:{real.getsockname()[1]}"
+        lock_to(rx, real, fdm(f=(0.0, 0.0, -G)))
         got = []
         for k in range(24):  # the review's intruder: 480 datagrams of plausible net-FDM with a 2.5 g surge
             for _ in range(20):
@@ -194,17 +207,39 @@ def test_first_plausible_sender_locks_and_a_second_sender_moves_nothing(sockets)
         check_invariant(rx.stats)
 
 
+def test_a_garbage_flood_that_comes_first_cannot_take_the_lock(sockets):
+    """About 1 in 400 random payloads behind a v24 header decode to a plausible sample; one of them
+    arriving before the simulator must not lock the receiver to the flooder (the simulator would be shut
+    out for the run).  The lock needs a streak of plausible samples with nothing bad in between."""
+    real, flooder = sockets(), sockets()
+    rng = np.random.default_rng(3)
+    decoder = fgnetfdm.FGNetFDMDecoder()
+    payloads = [struct.pack(">I", 24) + rng.bytes(404) for _ in range(40_000)]
+    lucky = [p for p in payloads if isinstance(decoder(p, 0.0), TelemetrySample)]
+    assert len(lucky) > 10  # the flood really carries plausible samples
+    with UdpReceiver(fgnetfdm.FGNetFDMDecoder(), max_packets_per_poll=1000, max_poll_s=1.0,
+                     receive_buffer_bytes=1 << 20) as rx:  # fmt: skip
+        for start in range(0, len(payloads), 500):
+            for p in payloads[start : start + 500]:
+                flooder.sendto(p, rx.address)
+            drain(rx)
+        assert rx.locked_to is None and rx.stats.accepted == 0 and rx.stats.unconfirmed > 0
+        lock_to(rx, real)  # the simulator, arriving after the flood, takes the lock
+        check_invariant(rx.stats)
+
+
 def test_source_filter_by_ip_locks_the_port_only_when_asked(sockets):
     a, b = sockets(), sockets()
     with (
         UdpReceiver(fgnetfdm.FGNetFDMDecoder(), source=LOCAL, max_poll_s=1.0) as any_port,
         UdpReceiver(fgnetfdm.FGNetFDMDecoder(), source=LOCAL, lock_first_sender=True, max_poll_s=1.0) as locking,
     ):
+        a.sendto(fdm(), any_port.address)
+        drain(any_port, until=lambda r: r.stats.accepted == 1)
+        lock_to(locking, a)
         for rx in (any_port, locking):
-            a.sendto(fdm(), rx.address)
-            drain(rx, until=lambda r: r.stats.accepted == 1)
             b.sendto(fdm(), rx.address)
-            drain(rx, until=lambda r: r.stats.received == 2)
+            drain(rx, until=lambda r, want=rx.stats.received + 1: r.stats.received == want)
         assert any_port.stats.filtered == 0 and any_port.stats.stale + any_port.stats.accepted == 2
         assert locking.stats.filtered == 1 and locking.locked_to == f"{LOCAL}:{a.getsockname()[1]}"
 
@@ -601,7 +636,8 @@ def test_rref_client_locks_xplanes_port_and_releases_it_on_resubscription(socket
         client.poll(now=0.0)
         xp.settimeout(2.0)
         _, client_addr = xp.recvfrom(2048)
-        xp.sendto(rref_frame(10.0), client_addr)
+        for k in range(LOCK_CONFIRM_SAMPLES):  # the streak that takes the lock
+            xp.sendto(rref_frame(10.0 - 0.01 * (LOCK_CONFIRM_SAMPLES - 1 - k)), client_addr)
         drain(rx, now=0.1, until=lambda r: r.stats.accepted == 1)
         assert rx.locked_to == f"{LOCAL}:{xp.getsockname()[1]}"
         intruder.sendto(rref_frame(10.01, g_nrml=2.5), client_addr)  # same IP (loopback), another port
@@ -610,7 +646,7 @@ def test_rref_client_locks_xplanes_port_and_releases_it_on_resubscription(socket
         # X-Plane restarts: silence, a new subscription, answers from a new port with a new clock.
         client.poll(now=3.0)
         assert client.subscriptions_sent == 2 and rx.locked_to is None
-        for k in range(4):
+        for k in range(LOCK_CONFIRM_SAMPLES + 3):  # the lock's streak, then the new clock's confirmation
             xp_restarted.sendto(rref_frame(0.5 + k / 60), client_addr)
             drain(rx, now=3.1 + k / 60, until=lambda r, want=rx.stats.received + 1: r.stats.received >= want)
         assert rx.locked_to == f"{LOCAL}:{xp_restarted.getsockname()[1]}" and rx.stats.restarts == 1

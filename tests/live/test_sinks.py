@@ -2,8 +2,10 @@
 pyserial's ``loop://``, a file)."""
 
 import math
+import os
 import select
 import socket
+import threading
 
 import numpy as np
 import pytest
@@ -548,3 +550,22 @@ def test_a_stalled_serial_board_drops_frames_counts_them_and_closes():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_a_device_or_fifo_is_written_to_never_replaced(tmp_path):
+    """/dev/null and a FIFO exist but are not files: the log goes into them, and they stay what they were."""
+    import stat
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    for path in ("/dev/null", fifo):
+        sink = sinks.LogFileSink(path, 2)
+        sink.open()
+        sink.write(0.0, [1.0, 2.0])
+        sink.close()
+    reader.join(5)
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert got == [b"t,length_1,length_2\n0.0,1.0,2.0\n"]

@@ -28,7 +28,7 @@ from motionbase.live.telemetry.sample import (
     samples_to_motion,
     unwrap_angle,
 )
-from motionbase.live.telemetry.udp import UdpReceiver
+from motionbase.live.telemetry.udp import LOCK_CONFIRM_SAMPLES, UdpReceiver
 from motionbase.motion import STANDARD_GRAVITY as G
 
 DEG = math.pi / 180.0
@@ -174,7 +174,9 @@ def test_xplane_client_subscribes_resubscribes_after_silence_and_unsubscribes():
         names = {d[13:].rstrip(b"\0").decode() for d, _ in first}
         assert names == {c.dataref for c in xplane.DEFAULT_CHANNELS}
         client_addr = first[0][1]
-        fake.sendto(rref_answer(frame_pairs()), client_addr)
+        for k in range(LOCK_CONFIRM_SAMPLES):  # the sender lock takes a streak of plausible samples
+            frame = {**XPLANE_FRAME, "sim/time/total_running_time_sec": 1234.5 + 0.01 * k}
+            fake.sendto(rref_answer(frame_pairs(frame)), client_addr)
         sample = poll_until(client.receiver, now=0.5)
         assert sample is not None and sample.specific_force[2] == pytest.approx(-1.5 * G)
         # Answers keep it subscribed; silence makes it ask again.
@@ -472,7 +474,8 @@ def fdm_packet(cur_time, a_z=-32.17):
 
 def test_receiver_counts_every_kind_of_datagram(sender):
     decoder = fgnetfdm.FGNetFDMDecoder(time_resolution_s=0.001)
-    with UdpReceiver(decoder, max_poll_s=1.0) as receiver:  # a generous time budget: exact counts below
+    # A generous time budget for exact counts below; no sender lock (its streak is tested in test_receiver_hostile).
+    with UdpReceiver(decoder, max_poll_s=1.0, lock_first_sender=False) as receiver:
         assert receiver.address[0] == LOCAL
         addr = receiver.address
         for packet in (b"garbage", fdm_packet(1000)[:100], b""):
@@ -531,7 +534,9 @@ def test_source_filter(sender):
 
 def test_garbage_over_the_wire_is_counted_malformed(sender):
     rng = np.random.default_rng(11)
-    with UdpReceiver(xplane.RrefDecoder(), max_packets_per_poll=64, max_poll_s=1.0) as receiver:
+    with UdpReceiver(
+        xplane.RrefDecoder(), max_packets_per_poll=64, max_poll_s=1.0, lock_first_sender=False
+    ) as receiver:
         for _ in range(50):
             sender.sendto(rng.bytes(int(rng.integers(0, 600))), receiver.address)
         sender.sendto(rref_answer(frame_pairs()), receiver.address)

@@ -24,6 +24,7 @@ from motionbase.experiments.rotary_rig import run_rotary_rig
 from motionbase.live.loop import drive, write_stats
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import ReplaySource
+from motionbase.live.stewart_stage import StewartStage
 from motionbase.report.build import build_report, run_kind
 
 # JSBSim flights, MuJoCo runs, real-time loops or whole experiments: `pytest -m 'not slow'` skips them.
@@ -187,9 +188,9 @@ def drive_run(tmp_path_factory, electric):
     """2.5 s of live driving (then parking) from a replayed manoeuvre, logged to drive.csv with its stats."""
     out = tmp_path_factory.mktemp("drive")
     source = ReplaySource(manoeuvre(duration=12.0, scale=1.5), speed=4.0)
+    stage = StewartStage(electric, wo.load_washout("paper-000"), rate_hz=250)
     stats = drive(
-        electric,
-        wo.load_washout("paper-000"),
+        stage,
         source,
         open_sink(f"file:{out / 'drive.csv'}", electric),
         rate_hz=250,

@@ -35,10 +35,16 @@ it is taken from the socket), so two datagrams never share a stamp.
 Who may talk
 ------------
 With ``source`` (an IP, or IP and port) only that sender is decoded.  Without
-it, by default (``lock_first_sender``), the first sender whose datagram decodes
-to a plausible sample locks the receiver to its ``(ip, port)`` for the run
+it, by default (``lock_first_sender``), the first sender that sends
+:data:`LOCK_CONFIRM_SAMPLES` plausible samples in a row (nothing malformed or
+implausible in between) locks the receiver to its ``(ip, port)`` for the run
 (:attr:`ReceiverStats.locked_to`); every other sender is ``filtered`` before
-decoding.  The lock holds for the run: a simulator restarted with a new source
+decoding.  The streak matters: about one in 400 random payloads behind a valid
+net-FDM header decodes to a plausible sample, so a garbage flood that arrived
+first would otherwise win the lock and shut the simulator out for the run;
+three such accidents in a row from one sender are about 10⁻⁸ likely.  Samples
+before the lock are counted ``unconfirmed`` and never delivered (nor offered to
+the timeline).  The lock holds for the run: a simulator restarted with a new source
 port is refused too (FlightGear sends from a new ephemeral port after a
 restart), so give ``source`` as an IP (``--accept-from IP``, any port) to accept
 it; the X-Plane RREF client, which filters on X-Plane's IP, releases the port
@@ -71,6 +77,8 @@ Every datagram read is counted exactly once in :class:`ReceiverStats`:
 
 ``filtered``
     From a sender other than ``source`` or the locked one (not decoded).
+``unconfirmed``
+    A plausible sample from a sender still building its streak towards the lock.
 ``malformed``
     The decoder returned None (wrong header, length, version, non-finite values).
 ``implausible``
@@ -87,7 +95,7 @@ Every datagram read is counted exactly once in :class:`ReceiverStats`:
 ``accepted``
     Returned by :meth:`poll`.
 
-So ``received = filtered + malformed + implausible + incomplete + time_jump +
+So ``received = filtered + unconfirmed + malformed + implausible + incomplete + time_jump +
 out_of_order + stale + accepted``.  Besides: ``restarts`` (candidate timelines
 that took over), ``budget_polls`` (polls that stopped at their budget) and
 ``locked_to``.
@@ -125,9 +133,15 @@ DEFAULT_MAX_PACKETS_PER_POLL = 64
 DEFAULT_MAX_POLL_S = 200e-6
 DEFAULT_RECEIVE_BUFFER_BYTES = 32768
 
+#: Plausible samples in a row (from one sender, nothing bad in between) that take the sender lock.
+LOCK_CONFIRM_SAMPLES = 3
+#: Senders tracked while no one holds the lock (a bounded table: a many-port flood cannot grow it).
+MAX_LOCK_CANDIDATES = 16
+
 #: The outcome counters; every datagram read lands in exactly one.
 OUTCOMES = (
     "filtered",
+    "unconfirmed",
     "malformed",
     "implausible",
     "incomplete",
@@ -144,6 +158,7 @@ class ReceiverStats:
 
     received: int = 0
     filtered: int = 0
+    unconfirmed: int = 0
     malformed: int = 0
     implausible: int = 0
     incomplete: int = 0
@@ -338,6 +353,8 @@ class UdpReceiver:
         if self._source_port is not None:
             self._lock = False
         self._locked: tuple[str, int] | None = None
+        #: Plausible samples in a row per sender, while nobody holds the lock.
+        self._streaks: dict[tuple[str, int], int] = {}
         if self._source_port is not None:
             self._locked = (self._source_ip, self._source_port)
             self.stats.locked_to = f"{self._source_ip}:{self._source_port}"
@@ -430,11 +447,13 @@ class UdpReceiver:
                 stats.filtered += 1
                 continue
             sample = decoder(packet, at)
-            if sample is None:
-                stats.malformed += 1
-                continue
-            if sample is IMPLAUSIBLE:
-                stats.implausible += 1
+            if sample is None or sample is IMPLAUSIBLE:
+                if sample is None:
+                    stats.malformed += 1
+                else:
+                    stats.implausible += 1
+                if locked is None:
+                    self._streaks.pop(addr, None)  # a bad datagram breaks the sender's streak
                 continue
             self.last_packet_at = at
             if sample is NO_SAMPLE:
@@ -442,10 +461,14 @@ class UdpReceiver:
                 continue
             if not self._trust_decoder and not plausible(sample):
                 stats.implausible += 1
+                if locked is None:
+                    self._streaks.pop(addr, None)
                 continue
             if locked is None and self._lock:
-                locked = self._locked = (addr[0], addr[1])
-                stats.locked_to = f"{addr[0]}:{addr[1]}"
+                if not self._confirm(addr):
+                    stats.unconfirmed += 1
+                    continue
+                locked = self._locked
             verdict = timeline.offer(sample.t, at)
             if verdict == "out_of_order":
                 stats.out_of_order += 1
@@ -464,6 +487,19 @@ class UdpReceiver:
             stats.accepted += 1
             self.last_sample_at = newest_at
         return newest
+
+    def _confirm(self, addr: tuple[str, int]) -> bool:
+        """One more plausible sample from ``addr``; True once its streak takes the lock."""
+        streaks = self._streaks
+        if addr not in streaks and len(streaks) >= MAX_LOCK_CANDIDATES:
+            streaks.clear()  # many senders at once: start over rather than grow
+        streaks[addr] = streak = streaks.get(addr, 0) + 1
+        if streak < LOCK_CONFIRM_SAMPLES:
+            return False
+        self._locked = (addr[0], addr[1])
+        self.stats.locked_to = f"{addr[0]}:{addr[1]}"
+        streaks.clear()
+        return True
 
     def sample_age(self, now: float | None = None) -> float:
         """Time since the last accepted sample arrived, s (inf before the first)."""
