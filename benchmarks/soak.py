@@ -1,13 +1,14 @@
 """Flood soak of the live loop: ``motionbase drive`` at 1 kHz under a hostile UDP flood, with a telemetry gap.
 
-Run: ``python benchmarks/soak.py --minutes M [--rate 1000] [--pps 50000] [--out DIR]``
+Run: ``python benchmarks/soak.py --minutes M [--rate 1000] [--pps 50000] [--out DIR] [--drive-cpu N]``, or
+``python benchmarks/soak.py --bare --minutes M`` for the machine's own floor.
 
 What it runs (all separate processes, over loopback UDP, as a user would):
 
 - ``motionbase drive --source fgnetfdm://127.0.0.1:P --rate R --duration 60 M --sink file:DIR/drive.csv
   --stats DIR/stats.json --telemetry-timeout 0.5`` (the Stewart rig ``electric-6dof``, classical washout);
-- ``motionbase stream --vehicle DIR/long_flight.csv --to 127.0.0.1:P --rate 60``: a long JSBSim flight
-  (take-off and turns, repeated to cover the run), net-FDM at 50 packets/s after thinning;
+- the simulator: a long JSBSim flight (take-off and turns, repeated to cover the run) sent as net-FDM at
+  60 packets/s by ``motionbase.live.stream.stream_fgnetfdm`` (what ``motionbase stream --rate 60`` does);
 - a flooder (this script, ``--flood MODE``) on the same port, ``--pps`` datagrams per second, in phases of
   the run ``T``: **unlocked** 0–8 % (garbage and implausible packets from the start, before the simulator,
   which starts at 4 %, has locked the receiver: every datagram is decoded), **garbage** 10–40 % (random
@@ -17,10 +18,19 @@ What it runs (all separate processes, over loopback UDP, as a user would):
   60 packets/s), **mixed** 78–95 % (all three interleaved);
 - a **telemetry gap** at 60 %: the streamer is stopped (SIGSTOP) for 6 s, then continued.
 
-``--no-unlocked`` skips the first flood.  With it, a random payload behind a valid header that happens to
-decode to a plausible sample (about 1 in 400) can lock the receiver to the flooder before the simulator
-starts, which then shuts the simulator out for the run: the report says so ("live motion from the
-simulator").
+The simulator and every flooder are separate processes started, imported and set up *before* the loop
+runs; each waits for the loop's start and then for its phase (a Python process starting up takes a second
+of CPU, which would compete with the loop and is not what a flood is).  ``--no-unlocked`` skips the first
+flood.  In it, a random payload behind a valid header that decodes to a plausible sample (about 1 in 400)
+must not lock the receiver to the flooder before the simulator starts (the lock takes a streak of
+plausible samples); if it did, the simulator would be shut out for the run, and the report would say so
+("live motion from the simulator").
+
+``--bare`` runs, instead, the least a 1 kHz loop can do (spin to each deadline and drain the socket
+within 200 µs; no motionbase at all) under the same flood: its longest period is the floor this machine's
+kernel and hypervisor set for any process, the peer figure for the drive's.  The report also prints the
+host's steal time during the run (``/proc/stat``) and whether the long periods coincide with it.
+``--drive-cpu N`` pins the drive to one CPU (``taskset``).
 
 The drive's RSS is sampled from ``/proc`` every 2 s.  Afterwards it prints, each beside its floor
 (issue 13, item 1, for 8 minutes on an idle 2-core machine): maximum loop period ≤ 5 ms, p99 jitter ≤ 500 µs,
@@ -107,14 +117,28 @@ def _implausible_pool(rng: random.Random, n: int = 400) -> list[bytes]:
     return pool
 
 
-def flood(mode: str, port: int, seconds: float, pps: float, seed: int = 1) -> int:
-    """Send ``mode`` datagrams to 127.0.0.1:``port`` at ``pps`` for ``seconds``; return how many were sent."""
+def wait_for_start(go: Path, at: float) -> None:
+    """Sleep until the run's loop has started (``go`` holds its ``time.monotonic()``) and ``at`` s more.
+
+    Every helper process is started, imported and set up *before* the loop runs and only waits here:
+    a Python process starting up is a second of CPU that would compete with the loop, and no rig's
+    telemetry source starts up that way mid-flight.  ``time.monotonic`` is one clock for all processes.
+    """
+    while not go.exists() or not go.read_text().strip():
+        time.sleep(0.01)
+    time.sleep(max(0.0, float(go.read_text()) + at - time.monotonic()))
+
+
+def flood(mode: str, port: int, seconds: float, pps: float, go: Path, at: float, seed: int = 1) -> int:
+    """Send ``mode`` datagrams to 127.0.0.1:``port`` at ``pps`` for ``seconds`` from ``at`` s into the run;
+    return how many were sent."""
     rng = random.Random(seed)
     pools = {"garbage": _garbage_pool(rng), "implausible": _implausible_pool(rng)}
     spoof_rate = 60.0
     sent = 0
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        wait_for_start(go, at)
         start = time.perf_counter()
         next_spoof = start
         kinds = {
@@ -154,6 +178,17 @@ def flood(mode: str, port: int, seconds: float, pps: float, seed: int = 1) -> in
             delay = target - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
+
+
+def stream(flight: Path, port: int, go: Path, at: float) -> int:
+    """The simulator: the flight as net-FDM at 60 packets/s from ``at`` s into the run (what
+    ``motionbase stream --rate 60`` sends)."""
+    from motionbase.live.stream import stream_fgnetfdm
+    from motionbase.vehicle.logfile import read_motion
+
+    motion = read_motion(flight)
+    wait_for_start(go, at)
+    return stream_fgnetfdm(motion, ("127.0.0.1", port), rate_hz=60.0)
 
 
 # ----------------------------------------------------------------------------- the run
@@ -196,6 +231,16 @@ def rss_kb(pid: int) -> int | None:
     return None
 
 
+def steal_jiffies() -> int:
+    """The machine's cumulative "steal" time (/proc/stat, all CPUs), in USER_HZ jiffies (10 ms): time the
+    hypervisor gave this VM's virtual CPUs to something else.  No process in the VM can run then."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8])
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
 def run(args) -> None:
     out = Path(args.out or tempfile.mkdtemp(prefix="motionbase-soak-"))
     out.mkdir(parents=True, exist_ok=True)
@@ -207,8 +252,30 @@ def run(args) -> None:
     port = free_port()
     print(f"soak: {args.minutes:g} min at {args.rate:g} Hz, flood {args.pps:g} packets/s, output in {out}")
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    go = out / "go"
+    go.unlink(missing_ok=True)
+    me = [sys.executable, __file__, "--port", str(port), "--go", str(go)]
+    floods = [
+        (name, a * T, subprocess.Popen([*me, "--flood", name, "--at", str(a * T), "--seconds", str((b - a) * T),
+                                        "--pps", str(60.0 if name == "spoof" else args.pps)],
+                                       stdout=subprocess.PIPE, text=True))
+        for name, a, b in FLOODS
+        if name != "unlocked" or args.unlocked
+    ]  # fmt: skip
+    streamer = subprocess.Popen([*me, "--stream", str(flight), "--at", str(STREAM_AT * T)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        run_with_helpers(args, out, T, log, stats_path, flight, port, go, floods, streamer)
+    finally:
+        for proc in [streamer, *(p for _, _, p in floods)]:
+            if proc.poll() is None:
+                proc.kill()
+
+
+def run_with_helpers(args, out, T, log, stats_path, flight, port, go, floods, streamer) -> None:
+    pin = ["taskset", "-c", str(args.drive_cpu)] if args.drive_cpu is not None else []
     drive = subprocess.Popen(
-        [*CLI, "drive", "--source", f"fgnetfdm://127.0.0.1:{port}", "--rig", RIG, "--rate", str(args.rate),
+        [*pin, *CLI, "drive", "--source", f"fgnetfdm://127.0.0.1:{port}", "--rig", RIG, "--rate", str(args.rate),
          "--duration", str(T), "--sink", f"file:{log}", "--stats", str(stats_path),
          "--telemetry-timeout", str(TELEMETRY_TIMEOUT)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -219,7 +286,7 @@ def run(args) -> None:
             raise SystemExit(f"drive did not start: {drive.stderr.read()}")
         time.sleep(0.01)
     t_loop = time.perf_counter()  # about the loop's start (refined from stats.json's clock_start afterwards)
-    streamer = None
+    go.write_text(repr(time.monotonic()))  # the helpers start their phases from here
     rss: list[tuple[float, int]] = []
     stop = threading.Event()
 
@@ -230,56 +297,25 @@ def run(args) -> None:
                 rss.append((time.perf_counter() - t_loop, kb))
             stop.wait(2.0)
 
+    steal: list[tuple[float, int]] = []
+
+    def sample_steal():
+        while not stop.is_set() and drive.poll() is None:
+            steal.append((time.perf_counter(), steal_jiffies()))
+            stop.wait(0.05)
+
     sampler = threading.Thread(target=sample_rss, daemon=True)
     sampler.start()
-    events = sorted(
-        [(a * T, "flood", name, (b - a) * T) for name, a, b in FLOODS if name != "unlocked" or args.unlocked]
-        + [(GAP_AT * T, "gap", "", GAP_S), (STREAM_AT * T, "stream", "", 0.0)]
-    )
-    floods, gap_wall = [], None
-    for at, what, name, length in events:
-        time.sleep(max(0.0, t_loop + at - time.perf_counter()))
-        if drive.poll() is not None:
-            break
-        if what == "flood":
-            pps = 60.0 if name == "spoof" else args.pps
-            floods.append(
-                (
-                    name,
-                    at,
-                    subprocess.Popen(
-                        [
-                            sys.executable,
-                            __file__,
-                            "--flood",
-                            name,
-                            "--port",
-                            str(port),
-                            "--seconds",
-                            str(length),
-                            "--pps",
-                            str(pps),
-                        ],
-                        stdout=subprocess.PIPE,
-                        text=True,
-                    ),
-                )  # fmt: skip
-            )
-        elif what == "stream":
-            streamer = subprocess.Popen(
-                [*CLI, "stream", "--vehicle", str(flight), "--to", f"127.0.0.1:{port}", "--rate", "60",
-                 "--duration", str(T + 20)],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            )  # fmt: skip
-        else:
-            streamer.send_signal(signal.SIGSTOP)
-            gap_wall = time.perf_counter()
-            time.sleep(length)
-            streamer.send_signal(signal.SIGCONT)
+    threading.Thread(target=sample_steal, daemon=True).start()
+    gap_wall = None
+    time.sleep(max(0.0, t_loop + GAP_AT * T - time.perf_counter()))
+    if drive.poll() is None:  # the telemetry gap: the simulator stops sending, then resumes
+        streamer.send_signal(signal.SIGSTOP)
+        gap_wall = time.perf_counter()
+        time.sleep(GAP_S)
+        streamer.send_signal(signal.SIGCONT)
     stdout, stderr = drive.communicate(timeout=T + 600)
     stop.set()
-    if streamer is not None:
-        streamer.kill()
     sent = {}
     for name, _at, proc in floods:
         text, _ = proc.communicate(timeout=60)
@@ -288,10 +324,10 @@ def run(args) -> None:
     if stderr.strip():
         print(f"drive stderr: {stderr.strip()[-500:]}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
-    report(out, stats_path, log, T, args.rate, rss, gap_wall, sent)
+    report(out, stats_path, log, T, args.rate, rss, gap_wall, sent, steal)
 
 
-def report(out, stats_path, log, T, rate, rss, gap_wall, sent) -> None:
+def report(out, stats_path, log, T, rate, rss, gap_wall, sent, steal=()) -> None:
     from motionbase.live.safety import SafetyModel
     from motionbase.live.sinks import read_actuator_log
     from motionbase.platform.loader import load_stewart_rig
@@ -365,6 +401,7 @@ def report(out, stats_path, log, T, rate, rss, gap_wall, sent) -> None:
         f"min period {periods.min() * 1e3:.3f} ms (never back to back: >= {0.5 * dt * 1e3:.2f} ms)"
     )
     print(f"  exit: {stats['exit_reason']}; parked {stats['parked']}; ticks per mode {stats['modes']}")
+    report_steal(stats, t, periods, steal)
     # Was the simulator driving the rig?  (A flooder that locks the receiver first shuts it out for the run.)
     running = stats["modes"].get("running", 0) / max(1, stats["ticks"])
     locked = stats["packets"].get("locked_to")
@@ -392,6 +429,65 @@ def report(out, stats_path, log, T, rate, rss, gap_wall, sent) -> None:
     print(f"figures written to {out}")
 
 
+def bare_loop(args) -> None:
+    """The floor of this machine: the least a 1 kHz loop can do (spin to each deadline, drain a socket
+    within 200 µs; no motionbase) under the same flood, for ``--minutes``.  Its longest period is what the
+    kernel and the hypervisor impose on any process here, whatever the loop does."""
+    T = 60.0 * args.minutes
+    port = free_port()
+    go = Path(tempfile.mkdtemp(prefix="motionbase-bare-")) / "go"
+    me = [sys.executable, __file__, "--port", str(port), "--go", str(go)]
+    flooder = subprocess.Popen([*me, "--flood", "mixed", "--at", "0", "--seconds", str(T), "--pps", str(args.pps)],
+                               stdout=subprocess.PIPE, text=True)  # fmt: skip
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", port))
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 32768)
+        sock.setblocking(False)
+        time.sleep(3.0)  # the flooder's start-up
+        go.write_text(repr(time.monotonic()))
+        dt, periods = 1.0 / args.rate, []
+        start = prev = deadline = time.perf_counter()
+        while prev - start < T:
+            now = time.perf_counter()
+            periods.append(now - prev)
+            prev = now
+            for _ in range(64):
+                if time.perf_counter() - now > 200e-6:
+                    break
+                try:
+                    sock.recvfrom(65535)
+                except BlockingIOError:
+                    break
+            deadline += dt
+            while time.perf_counter() < deadline:
+                pass
+    sent = flooder.communicate(timeout=60)[0].strip()
+    p = np.array(periods[1:]) * 1e3
+    jitter_us = np.percentile(np.abs(p - 1e3 * dt), 99) * 1e3
+    print(f"bare 1 kHz loop (spin + bounded recv, no motionbase) for {T:g} s under a {args.pps:g} pps flood "
+          f"({sent} sent): max period {p.max():.2f} ms, p99 jitter {jitter_us:.0f} us, "
+          f"periods > 5 ms: {int((p > 5).sum())}")  # fmt: skip
+
+
+def report_steal(stats, t, periods, steal, long_s=0.005, near_s=0.1) -> None:
+    """Host steal during the run, and which long periods it explains (a stall no process can avoid)."""
+    if len(steal) < 2 or not math.isfinite(stats.get("clock_start_s", math.nan)):
+        return
+    s = np.array(steal, dtype=float)
+    s[:, 0] -= stats["clock_start_s"]  # both perf_counter (CLOCK_MONOTONIC): the sink's time axis
+    total_ms = (s[-1, 1] - s[0, 1]) * 10.0
+    rises = s[1:, 0][np.diff(s[:, 1]) > 0]  # sampling instants right after the steal counter moved
+    long_idx = np.where(periods > long_s)[0]
+    ends = t[1:][long_idx]
+    near = np.array([bool(np.any(np.abs(rises - e) <= near_s + 0.05)) for e in ends], dtype=bool)
+    worst_clear = float(periods[long_idx[~near]].max() * 1e3) if np.any(~near) else float("nan")
+    print(
+        f"  host steal (hypervisor time taken from this VM's CPUs) during the run: {total_ms:.0f} ms; periods over "
+        f"{long_s * 1e3:g} ms: {len(long_idx)}, of which {int(near.sum())} within {near_s:g} s of a steal; "
+        f"longest period with no steal near it: " + ("none" if not np.any(~near) else f"{worst_clear:.2f} ms")
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=8.0)
@@ -403,13 +499,24 @@ def main() -> None:
         action="store_false",
         help="skip the flood before the simulator has locked the receiver",
     )
+    ap.add_argument("--drive-cpu", type=int, default=None, help="pin the drive process to this CPU (taskset)")
+    ap.add_argument("--bare", action="store_true", help="only the bare-loop floor of this machine (see bare_loop)")
     ap.add_argument("--out", default=None, help="folder for drive.csv, stats.json (default: a new temporary one)")
     ap.add_argument("--flood", default=None, help=argparse.SUPPRESS)  # the flooder process
     ap.add_argument("--port", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--seconds", type=float, default=0.0, help=argparse.SUPPRESS)
+    ap.add_argument("--stream", default=None, help=argparse.SUPPRESS)  # the simulator process
+    ap.add_argument("--go", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--at", type=float, default=0.0, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.flood:
-        print(flood(args.flood, args.port, args.seconds, args.pps))
+        print(flood(args.flood, args.port, args.seconds, args.pps, Path(args.go), args.at))
+        return
+    if args.stream:
+        stream(Path(args.stream), args.port, Path(args.go), args.at)
+        return
+    if args.bare:
+        bare_loop(args)
         return
     run(args)
 

@@ -14,13 +14,19 @@ what reaches the rig: nothing that arrives can command it outside its stroke, ve
 limits.  The driver soft-starts from park, fades to neutral when telemetry stops for longer than the
 timeout, holds (or fades) while the simulator is paused, and parks on exit, on Ctrl-C and on an error.
 
-**Timing.**  Tick ``k`` is due at ``start + k·dt`` (one grid, no drift).  After a tick the next deadline
-is the first grid point at least half a period after the tick's end: the ticks in between are skipped
-(counted in ``missed_ticks``), never fired back to back to catch up, so the setpoints never reach the
-board faster than once every half period.  A tick that starts more than half a period after its deadline
-is counted in ``late_ticks``.  The stage's safety step is given ``h``, the time that really passed since
-the previous output (the safety model clamps it to its ``max_dt``), not the nominal period: velocity and
-acceleration are limited in wall-clock time, whatever the scheduling does.
+**Timing.** Tick ``k`` is due at ``start + k·dt`` (one grid, no drift). After a tick the next deadline is
+the first grid point at least half a period after the tick's start and not before its end: the grid
+points in between are skipped (counted in ``missed_ticks``), never fired back to back to catch up, so the
+setpoints never reach the board faster than once every half period. A tick that starts more than half a
+period after its deadline is counted in ``late_ticks``. The stage's safety step is given ``h``, the time
+that really passed since the previous output (the safety model clamps it to its ``max_dt``), not the
+nominal period: velocity and acceleration are limited in wall-clock time, whatever the scheduling does.
+The wait before a deadline sleeps, then spins through the last millisecond
+(:data:`motionbase.live.timing.SPIN_S`). Python's cyclic garbage collector is frozen for the loop
+(``gc.freeze``): everything built before the first tick (the models, compiled kernels, imported modules:
+about 260 000 objects for a Stewart rig) is never scanned again, so a collection during the loop looks
+only at the few objects the loop itself made; a full collection of the whole process takes about 200 ms,
+two hundred stalled ticks.
 
 **Telemetry.**  A sample counts only if it is plausible (:mod:`motionbase.live.telemetry.plausibility`);
 telemetry is *good* while the last good sample is younger than the safety model's ``telemetry_timeout``
@@ -41,6 +47,7 @@ second 10.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 from collections.abc import Callable, Sequence
@@ -303,6 +310,8 @@ def drive(
             stage.warm_up()
             stats.stage = stage.summary()
             sink.open()
+            gc.collect()
+            gc.freeze()  # see "Timing" in the module docstring
         except KeyboardInterrupt:
             sink.close()
             raise InterruptedBeforeStart() from None
@@ -322,6 +331,7 @@ def drive(
                 finally:
                     sink.close()
     finally:
+        gc.unfreeze()
         stage.close()  # after parking: the rig is at rest before a cueing worker stops
         stats.stage = stage.summary()
     if failure is not None:
