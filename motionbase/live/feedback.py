@@ -656,6 +656,19 @@ class FeedbackMonitor:
             return TRACKING_ERROR
         return None
 
+    def warm_up(self) -> None:
+        """Compile the fault rules before the loop's first deadline (a first compile is a stall of
+        about half a second).  Runs them on empty histories of its own: no state changes."""
+        c, w, m = (_History(0.1, self.n) for _ in range(3))
+        _assess_kernel(
+            c.times, c.values, c.head, c.count,
+            w.times, w.values, w.head, w.count,
+            m.times, m.values, m.head, m.count,
+            0.0, 0.0, np.zeros(self.n), self.lag_s, self.stuck_s,
+            self.max_error, self.stuck_command, self.stuck_motion,
+            np.zeros(self.n), *(np.empty(self.n) for _ in range(4)),
+        )  # fmt: skip
+
     def check(self, now: float, safe: ArrayLike, h: float) -> str | None:
         """Record the safe setpoints just sent and return the fault, or None (call after :meth:`poll`).
 

@@ -308,6 +308,8 @@ def drive(
     try:
         try:
             stage.warm_up()
+            if feedback is not None:
+                feedback.warm_up()
             stats.stage = stage.summary()
             sink.open()
             gc.collect()

@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from motionbase.errors import ConfigError
 from motionbase.live.telemetry.fgnetfdm import encode, record_from_motion
-from motionbase.live.timing import sleep_until
+from motionbase.live.timing import SENDER_SPIN_S, sleep_until
 from motionbase.motion import VehicleMotion
 
 __all__ = ["stream_fgnetfdm"]
@@ -38,7 +38,7 @@ def stream_fgnetfdm(
         start = clock()
         for k in range(0, len(motion), step):
             deadline = start + (motion.t[k] - motion.t[0]) / speed
-            sleep_until(deadline, clock)
+            sleep_until(deadline, clock, SENDER_SPIN_S)
             record = record_from_motion(
                 motion.specific_force[k],
                 motion.angular_velocity[k],

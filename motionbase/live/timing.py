@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-__all__ = ["LOOP_CLOCK", "SPIN_S", "reduce_timer_slack", "set_realtime_priority", "sleep_until"]
+__all__ = ["LOOP_CLOCK", "SENDER_SPIN_S", "SPIN_S", "reduce_timer_slack", "set_realtime_priority", "sleep_until"]
 
 #: The one clock of the loop, its sources and its statistics.
 LOOP_CLOCK = time.perf_counter
@@ -21,14 +21,20 @@ LOOP_CLOCK = time.perf_counter
 SPIN_S = 0.001
 
 
-def sleep_until(deadline: float, clock: Callable[[], float] = time.perf_counter) -> None:
-    """Sleep most of the way, then spin: sub-millisecond wake-ups without a real-time kernel."""
+#: The spin of a sender that paces packets (``motionbase stream``): it needs no tick-exact timing, and a
+#: shorter spin leaves the CPU and the GIL to a loop in the same process.
+SENDER_SPIN_S = 0.0002
+
+
+def sleep_until(deadline: float, clock: Callable[[], float] = time.perf_counter, spin_s: float = SPIN_S) -> None:
+    """Sleep most of the way, then spin for the last ``spin_s``: sub-millisecond wake-ups without a
+    real-time kernel."""
     while True:
         remaining = deadline - clock()
         if remaining <= 0:
             return
-        if remaining > SPIN_S + 0.0001:
-            time.sleep(remaining - SPIN_S)
+        if remaining > spin_s + 0.0001:
+            time.sleep(remaining - spin_s)
 
 
 def reduce_timer_slack() -> bool:
