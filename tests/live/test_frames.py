@@ -6,6 +6,7 @@ import random
 
 import numpy as np
 import pytest
+from board_firmware import smc3_firmware_parser
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -15,26 +16,6 @@ from motionbase.live.frames import FrameFormat, FrameParser
 
 SMC3 = "[A<Axis1a>][B<Axis2a>][C<Axis3a>]"
 MOVER_6DOF = "<255><255><Axis1a><Axis2a><Axis3a><Axis4a><Axis5a><Axis6a>000000<10><13>"
-
-
-def smc3_firmware_parser(stream: bytes) -> list[tuple[str, int]]:
-    """SMC3.ino's CheckSerial0 + ParseCommand, re-implemented from the firmware, not from frames.py.
-
-    Wait for START_BYTE '['; store the next 4 bytes; if the 4th is END_BYTE ']' the command is
-    RxBuffer[0] and the value (RxBuffer[1]*256)+RxBuffer[2]; else count an error; then wait again.
-    """
-    out, buffer_end, rx = [], -1, [0] * 5
-    for byte in stream:
-        if buffer_end == -1:
-            buffer_end = 0 if byte == ord("[") else -1
-            continue
-        rx[buffer_end] = byte
-        buffer_end += 1
-        if buffer_end > 3:
-            if rx[3] == ord("]"):
-                out.append((chr(rx[0]), rx[1] * 256 + rx[2]))
-            buffer_end = -1
-    return out
 
 
 # ----------------------------------------------------------------------------- templates as pasted

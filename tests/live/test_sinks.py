@@ -9,6 +9,7 @@ import threading
 
 import numpy as np
 import pytest
+from board_firmware import smc3_firmware_parser
 
 from motionbase.errors import ConfigError, DataError
 from motionbase.live import sinks
@@ -232,22 +233,6 @@ def test_bad_log_file_is_a_data_error(tmp_path):
 # ----------------------------------------------------------------------------- issue 13: boards as users have them
 
 SMC3 = "[A<Axis1a>][B<Axis2a>][C<Axis3a>]"
-
-
-def smc3_firmware_parser(stream: bytes) -> list[tuple[str, int]]:
-    """SMC3.ino's CheckSerial0/ParseCommand from the firmware's description: '[' + cmd + hi + lo + ']'."""
-    out, buffer_end, rx = [], -1, [0] * 5
-    for byte in stream:
-        if buffer_end == -1:
-            buffer_end = 0 if byte == ord("[") else -1
-            continue
-        rx[buffer_end] = byte
-        buffer_end += 1
-        if buffer_end > 3:
-            if rx[3] == ord("]"):
-                out.append((chr(rx[0]), rx[1] * 256 + rx[2]))
-            buffer_end = -1
-    return out
 
 
 def _listener():
