@@ -129,16 +129,18 @@ def wait_for_start(go: Path, at: float) -> None:
     time.sleep(max(0.0, float(go.read_text()) + at - time.monotonic()))
 
 
-def flood(mode: str, port: int, seconds: float, pps: float, go: Path, at: float, seed: int = 1) -> int:
-    """Send ``mode`` datagrams to 127.0.0.1:``port`` at ``pps`` for ``seconds`` from ``at`` s into the run;
-    return how many were sent."""
+def flood(mode: str, port: int, seconds: float, pps: float, go: Path | None = None, at: float = 0.0,
+          seed: int = 1) -> int:  # fmt: skip
+    """Send ``mode`` datagrams to 127.0.0.1:``port`` at ``pps`` for ``seconds``, from ``at`` s after the
+    loop's start (with ``go``; without it, now); return how many were sent."""
     rng = random.Random(seed)
     pools = {"garbage": _garbage_pool(rng), "implausible": _implausible_pool(rng)}
     spoof_rate = 60.0
     sent = 0
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
-        wait_for_start(go, at)
+        if go is not None:
+            wait_for_start(go, at)
         start = time.perf_counter()
         next_spoof = start
         kinds = {
@@ -510,7 +512,7 @@ def main() -> None:
     ap.add_argument("--at", type=float, default=0.0, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.flood:
-        print(flood(args.flood, args.port, args.seconds, args.pps, Path(args.go), args.at))
+        print(flood(args.flood, args.port, args.seconds, args.pps, Path(args.go) if args.go else None, args.at))
         return
     if args.stream:
         stream(Path(args.stream), args.port, Path(args.go), args.at)
