@@ -13,9 +13,11 @@ runs the same blocks as an offline run (:mod:`motionbase.cueing.algorithm`,
 **Three paths for the cueing.**
 
 ``compiled``
-    The classical washout with :mod:`motionbase.live.classical_tick` available: cueing step, IK and
-    safety in one compiled call per tick (``ClassicalTick``); the same setpoints as the Python chain
-    (``tests/live/test_loop.py`` checks it).
+    The classical washout: cueing step, IK and safety in one compiled call per tick
+    (:class:`~motionbase.live.classical_tick.ClassicalTick`); the same setpoints as the Python chain
+    on ticks that come on time (``tests/live/test_loop.py`` checks it).  A tick that comes late
+    advances its washout by the whole periods that really passed (up to 4), where the Python chain
+    steps once.
 ``loop``
     Any other algorithm that is fast enough: ``algorithm.step`` → ``actuator_lengths`` →
     ``safety.step`` in Python, in the tick.
@@ -25,8 +27,8 @@ runs the same blocks as an offline run (:mod:`motionbase.cueing.algorithm`,
     evaluating the newest result under the held acceleration; a dead, hung or non-finite worker makes
     the stage hold and fade to neutral through the safety stage, as when telemetry stops.
 
-The cueing filters are discretised at the nominal period ``1 / rate_hz`` (they step once per tick);
-only the safety stage integrates over the real ``h``.  When telemetry is not good the cueing gets
+The cueing filters are discretised at the nominal period ``1 / rate_hz``; the safety stage integrates
+over the real ``h``.  When telemetry is not good the cueing gets
 :data:`REST_INPUT` (at rest in 1 g), so the washout decays to neutral while the safety stage fades.
 """
 
@@ -39,6 +41,7 @@ import numpy as np
 from motionbase.cueing import algorithm as cueing_algorithm
 from motionbase.errors import ConfigError
 from motionbase.live import safety as sf
+from motionbase.live.classical_tick import ClassicalTick
 from motionbase.live.cueing_worker import CueingWorker, OffLoopCueing, held_motion, pose_at, rest_output
 from motionbase.live.sinks import ActuatorRange
 from motionbase.live.telemetry.sample import TelemetrySample
@@ -71,15 +74,6 @@ def off_loop_rate(cueing: Any) -> float | None:
     if cueing_algorithm.algorithm_of(cueing).name not in OFF_LOOP_ALGORITHMS:
         return None
     return float(cueing.update_rate)
-
-
-def _classical_tick_class() -> Any:
-    """``ClassicalTick`` of :mod:`motionbase.live.classical_tick`, or None where it is not available."""
-    try:
-        from motionbase.live.classical_tick import ClassicalTick
-    except ImportError:
-        return None
-    return ClassicalTick
 
 
 class StewartStage:
@@ -130,11 +124,11 @@ class StewartStage:
                 f"{self.algorithm.name} algorithm, got {rate_hz:g}"
             )
         self._compiled_tick = None
-        tick_class = _classical_tick_class() if self.algorithm.name == "classical" and compiled is not False else None
-        if compiled and tick_class is None:
-            raise ConfigError(f"cueing: no compiled tick for the {self.algorithm.name} algorithm here")
-        if tick_class is not None and self.update_rate is None:
-            self._compiled_tick = tick_class(rig, self.cueing, self.safety_model, self.dt)
+        has_tick = self.algorithm.name == "classical" and compiled is not False
+        if compiled and not has_tick:
+            raise ConfigError(f"cueing: no compiled tick for the {self.algorithm.name} algorithm")
+        if has_tick and self.update_rate is None:
+            self._compiled_tick = ClassicalTick(rig, self.cueing, self.safety_model, self.dt)
         self.path = "worker" if self.update_rate is not None else ("compiled" if self._compiled_tick else "loop")
         self.worker = None if self.update_rate is None else CueingWorker(self.cueing, rig, self.update_rate, REST_INPUT)
         self.off: OffLoopCueing | None = None

@@ -149,7 +149,10 @@ def test_flood_polls_stay_within_the_packet_budget_and_counters_add_up(sockets, 
 
 def test_one_poll_reads_at_most_its_budget(sockets):
     sender = sockets()
-    with UdpReceiver(fgnetfdm.FGNetFDMDecoder(), max_packets_per_poll=10, receive_buffer_bytes=1 << 20) as rx:
+    # A generous time budget: the packet budget is under test (under load 200 µs may end a poll first).
+    with UdpReceiver(
+        fgnetfdm.FGNetFDMDecoder(), max_packets_per_poll=10, max_poll_s=1.0, receive_buffer_bytes=1 << 20
+    ) as rx:
         for _ in range(100):
             sender.sendto(b"garbage", rx.address)
         time.sleep(0.05)
