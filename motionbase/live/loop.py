@@ -22,7 +22,8 @@ period after its deadline is counted in ``late_ticks``. The stage's safety step 
 that really passed since the previous output (the safety model clamps it to its ``max_dt``), not the
 nominal period: velocity and acceleration are limited in wall-clock time, whatever the scheduling does.
 The wait before a deadline sleeps, then spins through the last millisecond
-(:data:`motionbase.live.timing.SPIN_S`). Python's cyclic garbage collector is frozen for the loop
+(:data:`motionbase.live.timing.SPIN_S`; 0.2 ms under ``--priority``, where Linux throttles a real-time
+thread that never sleeps). Python's cyclic garbage collector is frozen for the loop
 (``gc.freeze``): everything built before the first tick (the models, compiled kernels, imported modules:
 about 260 000 objects for a Stewart rig) is never scanned again, so a collection during the loop looks
 only at the few objects the loop itself made; a full collection of the whole process takes about 200 ms,
@@ -66,7 +67,7 @@ from motionbase.live.sources import LiveSource
 from motionbase.live.telemetry import plausibility
 from motionbase.live.telemetry.plausibility import plausible
 from motionbase.live.telemetry.sample import TelemetrySample
-from motionbase.live.timing import LOOP_CLOCK, reduce_timer_slack, sleep_until
+from motionbase.live.timing import LOOP_CLOCK, loop_spin_s, reduce_timer_slack, sleep_until
 
 __all__ = [
     "ESTOP_REASON",
@@ -346,6 +347,7 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
     """The loop itself (see the module docstring); returns the error that made it park, if any."""
     dt = 1.0 / rate_hz
     gap, late_after = MIN_GAP_PERIODS * dt, LATE_PERIODS * dt
+    spin = loop_spin_s()  # a real-time loop must sleep through most of each period
     model = stage.safety_model
     last: TelemetrySample | None = None
     last_rx = -math.inf
@@ -455,7 +457,7 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
         stats.missed_ticks += k_next - k - 1
         k = k_next
         deadline = start + k * dt
-        sleep_until(deadline, clock)
+        sleep_until(deadline, clock, spin)
     return failure
 
 

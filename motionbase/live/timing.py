@@ -5,7 +5,16 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-__all__ = ["LOOP_CLOCK", "SENDER_SPIN_S", "SPIN_S", "reduce_timer_slack", "set_realtime_priority", "sleep_until"]
+__all__ = [
+    "LOOP_CLOCK",
+    "REALTIME_SPIN_S",
+    "SENDER_SPIN_S",
+    "SPIN_S",
+    "loop_spin_s",
+    "reduce_timer_slack",
+    "set_realtime_priority",
+    "sleep_until",
+]
 
 #: The one clock of the loop, its sources and its statistics.
 LOOP_CLOCK = time.perf_counter
@@ -21,6 +30,11 @@ LOOP_CLOCK = time.perf_counter
 SPIN_S = 0.001
 
 
+#: The spin under real-time scheduling (SCHED_FIFO/RR, ``--priority``): a real-time thread is woken
+#: ahead of every ordinary one, and Linux throttles a real-time thread that never sleeps (by default it
+#: may run 950 ms in every second, then nothing for 50 ms), so it must sleep through most of each period.
+REALTIME_SPIN_S = 0.0002
+
 #: The spin of a sender that paces packets (``motionbase stream``): it needs no tick-exact timing, and a
 #: shorter spin leaves the CPU and the GIL to a loop in the same process.
 SENDER_SPIN_S = 0.0002
@@ -35,6 +49,18 @@ def sleep_until(deadline: float, clock: Callable[[], float] = time.perf_counter,
             return
         if remaining > spin_s + 0.0001:
             time.sleep(remaining - spin_s)
+
+
+def loop_spin_s() -> float:
+    """How long the loop spins before a deadline: :data:`REALTIME_SPIN_S` under real-time scheduling,
+    else :data:`SPIN_S`."""
+    import os
+
+    try:
+        realtime = os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR)
+    except (AttributeError, OSError):
+        realtime = False
+    return REALTIME_SPIN_S if realtime else SPIN_S
 
 
 def reduce_timer_slack() -> bool:
