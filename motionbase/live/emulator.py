@@ -69,7 +69,7 @@ from motionbase.live import feedback as fb
 from motionbase.live.frames import FRAME_KEYS, ActuatorRange, FrameFormat, FrameParser, frame_from_options
 from motionbase.live.safety import SafetyModel
 from motionbase.live.timing import LOOP_CLOCK
-from motionbase.live.urls import split_options
+from motionbase.live.urls import listen_udp, split_options
 
 __all__ = [
     "FAULT_KINDS",
@@ -420,14 +420,7 @@ class _Listener:
         self.master = self.slave = None
         self.path = ""
         if self.kind == "udp":
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            try:
-                sock.bind((host, port))
-            except OSError as err:
-                sock.close()
-                raise ConfigError(f"listen: cannot listen on {host}:{port}: {err.strerror or err}") from None
-            sock.setblocking(False)
-            self.sock = sock
+            self.sock = sock = listen_udp(host, port, "listen")
             h, p = sock.getsockname()
             self.address = f"udp://{h}:{p}"
         else:

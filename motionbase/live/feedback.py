@@ -94,7 +94,7 @@ from numpy.typing import ArrayLike
 
 from motionbase.errors import ConfigError
 from motionbase.live.frames import ActuatorRange
-from motionbase.live.urls import query_float
+from motionbase.live.urls import listen_udp, query_float
 
 __all__ = [
     "DEFAULT_FRACTIONS",
@@ -503,14 +503,7 @@ class FeedbackMonitor:
                 udp_port = 7100 if url.port is None else url.port  # 0: a free port (see `address`)
             except ValueError:
                 raise ConfigError(f"feedback: bad port in {spec!r}") from None
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            try:
-                sock.bind((host, udp_port))
-            except OSError as err:
-                sock.close()
-                raise ConfigError(f"feedback: cannot listen on {host}:{udp_port}: {err.strerror or err}") from None
-            sock.setblocking(False)
-            self._sock = sock
+            self._sock = listen_udp(host, udp_port, "feedback")
             return
         if url.scheme == "serial":
             import serial

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import math
 import re
+import socket
 from collections.abc import Iterable
 from urllib.parse import ParseResult
 
 from motionbase.errors import ConfigError
 
-__all__ = ["host_port", "option_float", "query_float", "split_options"]
+__all__ = ["listen_udp", "host_port", "option_float", "query_float", "split_options"]
 
 
 def host_port(url: ParseResult, option: str, default_port: int) -> tuple[str, int]:
@@ -83,3 +84,21 @@ def split_options(
             raise ConfigError(f"{option}: unknown option {extra!r} in {spec!r} (known: {', '.join(keys)})")
         options[key] = value
     return base, options
+
+
+def listen_udp(host: str, port: int, option: str) -> socket.socket:
+    """A non-blocking UDP socket bound to ``host:port`` (0: a free port).
+
+    Raises
+    ------
+    ConfigError
+        The address cannot be bound (naming ``option``).
+    """
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as err:
+        sock.close()
+        raise ConfigError(f"{option}: cannot listen on {host}:{port}: {err.strerror or err}") from None
+    sock.setblocking(False)
+    return sock
