@@ -41,7 +41,9 @@ __all__ = [
     "ReportContent",
     "RigArgument",
     "RigMotion",
+    "RotaryMotion",
     "RunKind",
+    "VehicleAttitude",
     "Series",
     "Shading",
     "Table",
@@ -134,19 +136,49 @@ class RigMotion:
 
 
 @dataclass(frozen=True, eq=False)
+class RotaryMotion:
+    """What the 3D view draws for paper 001's 3-DOF rotary rig: its angles over time.
+
+    ``angles`` (N, 3) are roll, pitch, yaw in rad over ``t`` (N,) (the rig's
+    measured angles); ``reference`` (N, 3), when given, is drawn as a ghost;
+    ``angle_min``/``angle_max`` (3,) are the rig's travel limits (rad);
+    ``segments`` names consecutive parts of the time line (``(t0, name)``
+    pairs, e.g. one per manoeuvre), shown beside the time.
+    """
+
+    t: np.ndarray
+    angles: np.ndarray
+    angle_min: np.ndarray
+    angle_max: np.ndarray
+    reference: np.ndarray | None = None
+    segments: tuple[tuple[float, str], ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleAttitude:
+    """The vehicle's attitude, drawn beside the rig on the same time cursor: roll, pitch, yaw (rad) over ``t``."""
+
+    t: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class ReportContent:
     """Everything a report shows, independent of the kind of run it came from."""
 
     kind: str
     title: str
     t: np.ndarray  # time base of the panels' series (may be empty when there are no panels)
-    motion: RigMotion | None
+    motion: RigMotion | RotaryMotion | None
     panels: tuple[Panel, ...]
     tables: tuple[Table, ...]
     config: tuple[Table, ...]
     headline: tuple[tuple[str, str, str], ...] = ()  # (label, value, "ok" | "bad" | "")
     source_dir: str = ""
     figures: tuple[Picture, ...] = ()
+    attitude: VehicleAttitude | None = None  # the vehicle's attitude beside the rig (an attitude indicator)
 
 
 # ----------------------------------------------------------------------------- run kinds
