@@ -171,8 +171,13 @@ class Browser:
 
     # ------------------------------------------------------------------ pages
 
-    def open(self, url: str, width: int = 1400, height: int = 1000, timeout: float = 20.0) -> Page:
-        """A new tab showing ``url``, with console, exceptions and network recorded; waits for load."""
+    def open(
+        self, url: str, width: int = 1400, height: int = 1000, timeout: float = 20.0, init_script: str | None = None
+    ) -> Page:
+        """A new tab showing ``url``, with console, exceptions and network recorded; waits for load.
+
+        ``init_script``, when given, runs in the page before any of its own scripts (an observer).
+        """
         target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         session = self.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
         page = Page(self, session)
@@ -182,6 +187,8 @@ class Browser:
             "Emulation.setDeviceMetricsOverride",
             {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False},
         )
+        if init_script:
+            page.send("Page.addScriptToEvaluateOnNewDocument", {"source": init_script})
         page.send("Page.navigate", {"url": url})
         self.wait_for_event("Page.loadEventFired", session, timeout)
         return page
@@ -289,3 +296,31 @@ class Page:
         """Every URL the page asked the network stack for (documents, scripts, images, XHR, fetch)."""
         self.evaluate("0")
         return [p["request"]["url"] for p in self._events("Network.requestWillBeSent")]
+
+    def wheel(self, x: float, y: float, delta_y: float = -120.0) -> None:
+        """A real mouse-wheel turn at page coordinates (negative ``delta_y``: away from the user, zoom in)."""
+        self.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x, "y": y})
+        self.send("Input.dispatchMouseEvent", {"type": "mouseWheel", "x": x, "y": y, "deltaX": 0, "deltaY": delta_y})
+
+    def drag(self, x0: float, y0: float, x1: float, y1: float, steps: int = 8) -> None:
+        """A real left-button drag from (x0, y0) to (x1, y1) in ``steps`` moves."""
+        left = {"button": "left", "clickCount": 1}
+        self.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x0, "y": y0})
+        self.send("Input.dispatchMouseEvent", {"type": "mousePressed", "x": x0, "y": y0, **left})
+        for i in range(1, steps + 1):
+            x, y = x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps
+            self.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x, "y": y, "buttons": 1, **left})
+        self.send("Input.dispatchMouseEvent", {"type": "mouseReleased", "x": x1, "y": y1, **left})
+
+    def double_click(self, x: float, y: float) -> None:
+        """A real left double click at page coordinates."""
+        self.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x, "y": y})
+        for count in (1, 2):
+            for kind in ("mousePressed", "mouseReleased"):
+                self.send(
+                    "Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left", "clickCount": count}
+                )
+
+    def hover(self, x: float, y: float) -> None:
+        """Move the mouse (no button) to page coordinates."""
+        self.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x, "y": y})

@@ -50,19 +50,30 @@ def leg_traces(fig):
     return fig["meta"]["leg_traces"]
 
 
+def plotly_in(text: str) -> bool:
+    """Whether the page carries plotly.js (gzip + base64 in its ``mb-plotly-gz`` element)."""
+    return 'id="mb-plotly-gz"' in text
+
+
 def assert_self_contained(text: str) -> None:
-    """The page embeds plotly.js once and names nothing to fetch (shared with tests/test_report_runs.py)."""
+    """The page embeds plotly.js at most once (packed) and names nothing to fetch (shared by the report tests)."""
+    import gzip
+
     from plotly.offline import get_plotlyjs
 
     bundle = get_plotlyjs()
-    assert text.count(bundle) == 1, "the plotly.js bundle must be embedded once"
-    rest = text.replace(bundle, "")
+    assert bundle not in text, "plotly.js is embedded packed, not as text"
+    packed = re.findall(r'<script type="application/octet-stream" id="mb-plotly-gz">([^<]*)</script>', text)
+    assert len(packed) <= 1, "the plotly.js bundle must be embedded at most once"
+    if packed:
+        assert gzip.decompress(base64.b64decode(packed[0])).decode("utf-8") == bundle
+    rest = text.replace(packed[0], "") if packed else text
     # Nothing outside the bundle may name a resource to fetch.
     fetches = re.findall(r"""(?:src|href|action|poster|data)\s*=\s*["']?\s*(?:https?:)?//""", rest, re.I)
     assert fetches == []
     assert not re.search(r"url\(\s*['\"]?\s*(?:https?:)?//", rest, re.I)
     assert not re.search(r"@import|<link\b|<iframe\b|<script[^>]*\bsrc=", rest, re.I)
-    assert not re.search(r"\bfetch\(|XMLHttpRequest|cdn\.plot\.ly", rest)
+    assert not re.search(r"\bfetch\(|XMLHttpRequest|cdn\.plot\.ly|https?://", rest)
     # Images (an experiment's figures) are inline.
     assert all(src.startswith("data:") for src in re.findall(r"""\bsrc\s*=\s*["']([^"']*)""", rest, re.I))
 

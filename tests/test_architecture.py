@@ -13,7 +13,18 @@ PACKAGE = Path(motionbase.__file__).parent
 LAYERS = (
     (
         "foundation",
-        ("errors", "presets", "rotations", "motion", "body", "io", "friction", "report.content", "report.figures", "report.assets"),
+        (
+            "errors",
+            "presets",
+            "rotations",
+            "motion",
+            "body",
+            "io",
+            "friction",
+            "report.content",
+            "report.figures",
+            "report.assets",
+        ),
     ),
     ("platform", ("platform", "report.tables", "report.scene")),
     ("subsystems", ("vehicle", "cueing", "hydraulic", "rotary", "live")),

@@ -682,12 +682,69 @@ def report_command(
     rig: Annotated[
         Optional[str], typer.Option("--rig", help="The run's rig, if it was a TOML file or is not recorded.")
     ] = None,
+    video: Annotated[
+        Optional[str],
+        typer.Option("--video", help="Write the rig animation as a video instead: out.mp4 (H.264) or out.gif."),
+    ] = None,
+    speed: Annotated[float, typer.Option("--speed", help="Video: times real time (0.05 to 100).")] = 1.0,
+    fps: Annotated[float, typer.Option("--fps", help="Video: frames per second (1 to 120; a GIF up to 50).")] = 25.0,
+    size: Annotated[str, typer.Option("--size", help="Video: WIDTHxHEIGHT in pixels, even numbers.")] = "1280x720",
+    camera: Annotated[str, typer.Option("--camera", help="Video: iso, front, side, top or pilot.")] = "iso",
+    magnify: Annotated[float, typer.Option("--magnify", help="Video: magnify the motion about neutral.")] = 1.0,
+    force: Annotated[bool, typer.Option("--force", help="Video: replace an existing file.")] = False,
 ) -> None:
-    """Build the self-contained HTML report of a run (3D animation, linked plots, tables; opens offline)."""
+    """Build the self-contained HTML report of a run (3D animation, linked plots, tables; opens offline),
+    or with --video render its rig animation as an MP4 or GIF (--out then also writes the HTML)."""
     from motionbase.report.build import build_report
 
-    path = build_report(run_dir, out, rig=rig)
-    console.print(f"wrote {path}", highlight=False)
+    if video is None:
+        path = build_report(run_dir, out, rig=rig)
+        console.print(f"wrote {path}", highlight=False)
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from motionbase.report.video import parse_size, write_video
+
+    flags = {"video": "--video", "size": "--size", "fps": "--fps", "speed": "--speed", "camera": "--camera"}
+    flags |= {"magnify": "--magnify", "force": "--force"}
+    first_frame: list[float] = []  # when the first frame was done: the rate counts drawing only, not loading
+    bar = Progress(
+        TextColumn("video"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("frames, {task.fields[rate]:.1f} frames/s"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=True,
+        disable=not sys.stderr.isatty(),
+    )
+    task = bar.add_task("video", total=None, rate=0.0)
+
+    def progress(done: int, total: int) -> None:
+        now = time.perf_counter()
+        first_frame[:] = first_frame or [now]
+        bar.update(task, total=total, completed=done, rate=(done - 1) / max(now - first_frame[0], 1e-9))
+
+    try:
+        with bar:
+            result = write_video(
+                run_dir, video, rig=rig, speed=speed, fps=fps, size=parse_size(size), camera=camera,
+                magnify=magnify, force=force, progress=progress,
+            )  # fmt: skip
+    except MotionbaseError as err:  # the library names its parameters; here they are these flags
+        message = str(err)
+        for name, flag in flags.items():
+            message = re.sub(rf"^{name}:", flag + ":", message).replace(f"`{name}`", flag)
+        raise type(err)(message) from None
+    if out is not None:
+        build_report(run_dir, out, rig=rig)
+        console.print(f"wrote {out}", highlight=False)
+    console.print(
+        f"wrote {result.path}: {result.frames} frames, {result.width}x{result.height} at {result.fps:g} frames/s "
+        f"({result.duration_s:.1f} s), {result.size_bytes / 1e6:.1f} MB; rendered at {result.render_fps:.1f} frames/s",
+        highlight=False,
+        soft_wrap=True,
+    )
 
 
 def _is_usage_error(err: BaseException) -> bool:

@@ -28,6 +28,8 @@ from motionbase.errors import ConfigError
 STARTUP_INTERRUPT_LINE = "interrupted before the loop started; nothing was commanded"
 #: Exit code of a run stopped by the user before it started, or by a second interrupt (an e-stop).
 INTERRUPTED_EXIT = 130
+#: Where ``--dashboard`` alone listens (loopback only).
+DEFAULT_DASHBOARD = "127.0.0.1:8765"
 
 
 def _raise_interrupt(signum, frame):
@@ -95,6 +97,17 @@ def drive_command(
         Optional[int],
         typer.Option("--priority", help="Run the loop under SCHED_FIFO at this priority (1-99; Linux, root)."),
     ] = None,
+    dashboard: Annotated[
+        Optional[str],
+        typer.Option(
+            "--dashboard",
+            is_flag=False,
+            flag_value=DEFAULT_DASHBOARD,
+            metavar="[HOST:PORT]",
+            help=f"Serve a live dashboard (the rig in 3D, stroke use, telemetry, loop, Pause/Park/E-stop) on "
+            f"HOST:PORT (alone: {DEFAULT_DASHBOARD}; port 0: any free port); open the URL it prints, with its token.",
+        ),
+    ] = None,
 ) -> None:
     """Drive a rig live: simulator telemetry -> cueing -> IK (or the rotary rig's PID) -> safety -> setpoints.
 
@@ -103,7 +116,7 @@ def drive_command(
     previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)  # SIGTERM at start-up: as Ctrl-C
     try:
         _drive(source, rig, cueing, washout, sink or ["file:drive.csv"], force, plant, feedback, rate, duration,
-               stats, source_filter, timeout, priority)  # fmt: skip
+               stats, source_filter, timeout, priority, dashboard)  # fmt: skip
     except KeyboardInterrupt:  # only before the loop ran (the loop turns signals into a park or an e-stop)
         sys.stderr.write(STARTUP_INTERRUPT_LINE + "\n")
         sys.stdout.flush()
@@ -139,13 +152,22 @@ def _stage(r, rig: str, cueing, washout, plant, feedback, rate, timeout):
     return StewartStage(r, w, rate_hz=rate, safety_model=model), w
 
 
+def _start_dashboard(address: str, stage, r, rig: str, rate: float):
+    """Bind and start the dashboard (before anything is opened or commanded); print its URL with the token."""
+    from motionbase.live.dashboard.process import parse_address, start_dashboard
+
+    try:
+        host, port = parse_address(address)
+        board = start_dashboard(stage, r, host, port, rate_hz=rate, rig_name=rig)
+    except ConfigError as err:
+        raise ConfigError("--" + str(err)) from None
+    print(f"dashboard: {board.url}", flush=True)
+    return board
+
+
 def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, duration, stats, source_filter,
-           timeout, priority) -> None:  # fmt: skip
-    from motionbase.live.loop import ESTOP_REASON, drive, write_stats
-    from motionbase.live.sinks import open_sinks
-    from motionbase.live.sources import open_source
+           timeout, priority, dashboard=None) -> None:  # fmt: skip
     from motionbase.live.telemetry.udp import parse_accept_from
-    from motionbase.live.timing import set_realtime_priority
     from motionbase.rigs import load_rig
 
     r = load_rig(rig)
@@ -153,6 +175,22 @@ def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, du
         _check_writable(stats, "--stats")
     filt = parse_accept_from(source_filter) if source_filter else None
     stage, w = _stage(r, rig, cueing, washout, plant, feedback, rate, timeout)
+    # The dashboard listens before anything is opened or warmed up: a port in use is one line, nothing commanded.
+    board = None if dashboard is None else _start_dashboard(dashboard, stage, r, rig, rate)
+    try:
+        _drive_run(source, rig, r, stage, w, sinks, force, feedback, rate, duration, stats, filt, priority, board)
+    finally:
+        if board is not None:
+            board.close()  # after the loop: the page has had the final state
+
+
+def _drive_run(source, rig, r, stage, w, sinks, force, feedback, rate, duration, stats, filt, priority,
+               board) -> None:  # fmt: skip
+    from motionbase.live.loop import ESTOP_REASON, MONITOR_ESTOP_REASON, drive, write_stats
+    from motionbase.live.sinks import open_sinks
+    from motionbase.live.sources import open_source
+    from motionbase.live.timing import set_realtime_priority
+
     try:
         out = open_sinks(sinks, stage.output_range, stage.record_columns, force=force)
     except ConfigError as err:  # the CLI's word for ?force=1
@@ -196,6 +234,7 @@ def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, du
         feedback=monitor,
         on_tick=show if live else None,
         on_event=event,
+        monitor=None if board is None else board.monitor,
     )
     if live:
         sys.stderr.write("\n")
@@ -220,8 +259,8 @@ def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, du
         console.print(f"feedback faults: {faults}", highlight=False)
     if result.exit_reason == ESTOP_REASON:
         raise typer.Exit(code=INTERRUPTED_EXIT)
-    if result.exit_reason.startswith("feedback:"):
-        raise typer.Exit(code=1)
+    if result.exit_reason.startswith("feedback:") or result.exit_reason == MONITOR_ESTOP_REASON:
+        raise typer.Exit(code=1)  # a fault, or an e-stop from the dashboard: the rig did not park
 
 
 def summary_line(data: dict, rate: float) -> str:

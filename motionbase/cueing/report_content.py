@@ -2,32 +2,39 @@
 
 A cue run directory holds ``summary.json`` (:func:`~motionbase.cueing.pipeline.cue_summary`)
 and ``cue.parquet`` or ``cue.csv`` (columns :data:`~motionbase.cueing.pipeline.CUE_COLUMNS`).
-Its report shows the platform poses in 3D; vehicle against simulator cues,
-raw and as the pilot perceives them (:func:`perceived_panels`: both through
-the vestibular model, with the false-cue intervals of
-:func:`motionbase.cueing.quality.false_cues` shaded), actuator lengths,
-velocities and accelerations against the limits, the pose; actuator use, limit
-violations, cue quality and false cues.
+Its report shows the platform poses in 3D beside the vehicle's attitude
+(``ReportContent.attitude``, :func:`vehicle_attitude`); vehicle against
+simulator cues, raw and as the pilot perceives them (:func:`perceived_panels`:
+both through the vestibular model, with the false-cue intervals of
+:func:`motionbase.cueing.quality.false_cues` shaded), the vehicle's attitude and
+heading (:func:`attitude_panels`), actuator lengths, velocities and
+accelerations against the limits, the pose; actuator use, limit violations, cue
+quality and false cues; a classical washout in engineering form (natural
+frequency, damping, break frequencies: :func:`washout_table`).
 
 The perceived cues are computed when the report is built, from the vehicle
 and simulator columns of the cue table, so every cue run has them, whenever it
 was written.
 
 The demo (:func:`motionbase.experiments.demo.run_demo`) writes a cue run too,
-with the closed loop's results added: the columns ``error_1..6`` (m, shown as
-the tracking-error panel) and the summary's ``tracking`` (its own table).
+with the closed loop's results added: the columns ``error_1..6`` (m, the
+tracking-error panel), ``measured_length_1..6`` (m, against the desired
+lengths) and ``current_1..6`` (A, the servovalve currents, drawn in mA), and
+the summary's ``tracking`` and ``run_time_s`` (tables of their own).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from motionbase import presets
 from motionbase.cueing import quality as cq
 from motionbase.cueing.perception import AXES, DEFAULT_MODEL, VestibularModel, perceive, rest_output, vestibular_model
+from motionbase.cueing.washout import load_washout
+from motionbase.cueing.washout import parameters as washout_parameters
 from motionbase.errors import ConfigError, DataError, MotionbaseError
 from motionbase.motion import VehicleMotion
 from motionbase.platform.rig import StewartRig
@@ -40,16 +47,19 @@ from motionbase.report.content import (
     Series,
     Shading,
     Table,
+    VehicleAttitude,
     register_run_kind,
 )
 from motionbase.report.tables import (
     ACTUATOR_COLOURS,
+    AXIS_COLOURS,
     POSE_NAMES,
     SIMULATOR_COLOUR,
     VEHICLE_COLOUR,
     actuator_panel,
     check_rig_matches,
     columns,
+    field_rows,
     flatten,
     num,
     pct,
@@ -68,12 +78,17 @@ __all__ = [
     "FALSE_CUE_COLOUR",
     "LIMIT_UNITS",
     "TRACKING_LABELS",
+    "attitude_panels",
     "cue_content",
     "delay_text",
     "false_cue_shading",
+    "filter_terms",
+    "is_washout",
     "motion_panels",
     "perceived_panels",
     "perception_name",
+    "vehicle_attitude",
+    "washout_table",
 ]
 
 #: Translucent red of the false-cue shading.
@@ -89,14 +104,20 @@ def motion_panels(
     pose: np.ndarray,
     lengths: np.ndarray,
     perceived: tuple[Panel, ...] = (),
+    current_limit_a: float | None = None,
 ) -> tuple[Panel, ...]:
     """The time-series panels of whatever a run's table holds, in the columns of
-    :data:`motionbase.cueing.pipeline.CUE_COLUMNS` (plus ``error_1..6``, m, when present).
+    :data:`motionbase.cueing.pipeline.CUE_COLUMNS` (plus the demo's closed-loop columns, when present).
 
-    Vehicle against simulator specific force (m/s²) and rate (deg/s) per axis,
-    then the ``perceived`` panels (:func:`perceived_panels`); actuator lengths,
-    velocities and accelerations against the rig's limits; platform pose;
-    tracking errors.  Shared by the run kinds whose tables use these names.
+    Vehicle against simulator specific force (m/s²) and rate (deg/s) per axis;
+    the vehicle's attitude (:func:`attitude_panels`); the ``perceived`` panels
+    (:func:`perceived_panels`); actuator lengths, velocities and accelerations
+    against the rig's limits (velocity and acceleration limits far beyond the
+    data named in the title instead, :func:`~motionbase.report.tables.actuator_panel`);
+    platform pose; then, from the demo's closed loop, tracking errors
+    (``error_1..6``, m), measured against desired lengths (``measured_length_1..6``,
+    m) and servovalve currents (``current_1..6``, A; drawn in mA, against
+    ``±current_limit_a`` when given).  Shared by the run kinds whose tables use these names.
     """
     lim = rig.limits
     t = frame["t"].to_numpy(dtype=float)
@@ -124,6 +145,9 @@ def motion_panels(
                         ),
                     )
                 )
+    attitude = vehicle_attitude(frame, path)
+    if attitude is not None:
+        panels += attitude_panels(attitude)
     panels += perceived
     t_ends = np.array([t[0], t[-1]])
     panels.append(actuator_panel("actuator lengths", "m", lengths, t_ends, lim.min_length, lim.max_length, wide=True))
@@ -133,23 +157,104 @@ def motion_panels(
     ):
         cols = [f"{column}_{j}" for j in range(1, 7)]
         if present(cols):
-            panels.append(actuator_panel(title, unit, columns(frame, cols, path), t_ends, -limit, limit, legend=False))
+            values = columns(frame, cols, path)
+            panels.append(actuator_panel(title, unit, values, t_ends, -limit, limit, legend=False, off_scale=True))
     panels += pose_panels(pose)
-    errors = [f"error_{j}" for j in range(1, 7)]
-    if present(errors):
-        e = columns(frame, errors, path)
+    panels += _closed_loop_panels(frame, path, lengths, t_ends, current_limit_a)
+    return tuple(panels)
+
+
+def _closed_loop_panels(
+    frame: pd.DataFrame, path: Path, desired: np.ndarray, t_ends: np.ndarray, current_limit_a: float | None
+) -> list[Panel]:
+    """The demo's closed loop on the plant: tracking errors, measured against desired lengths, valve currents."""
+
+    def numbered(stem: str) -> np.ndarray | None:
+        names = [f"{stem}_{j}" for j in range(1, 7)]
+        return columns(frame, names, path) if all(n in frame.columns for n in names) else None
+
+    def six(values: np.ndarray, what: str = "", dash: str | None = None) -> tuple[Series, ...]:
+        return tuple(
+            Series(f"actuator {j + 1}{what}", values[:, j], ACTUATOR_COLOURS[j], dash, group=f"actuator {j + 1}")
+            for j in range(6)
+        )
+
+    panels = []
+    errors = numbered("error")
+    if errors is not None:
+        panels.append(Panel("tracking errors (L_D − L)", "mm", six(1000 * errors), wide=True))
+    measured = numbered("measured_length")
+    if measured is not None:
+        # Same colour per actuator, desired dotted under the measured line: they coincide to within the
+        # tracking error (the panel above), so this shows the plant followed, not by how much.  No legend:
+        # the lengths panel's names the colours, and twelve entries would cover the title.
         panels.append(
             Panel(
-                "tracking errors",
-                "mm",
-                tuple(
-                    Series(f"actuator {j + 1}", 1000 * e[:, j], ACTUATOR_COLOURS[j], group=f"actuator {j + 1}")
-                    for j in range(6)
-                ),
+                "measured (solid) and desired (dotted) actuator lengths",
+                "m",
+                six(measured, " measured") + six(desired, " desired", "dot"),
                 wide=True,
+                legend=False,
             )
         )
-    return tuple(panels)
+    current = numbered("current")
+    if current is not None:
+        title = "servovalve currents"
+        if current_limit_a is not None and current_limit_a > 0:
+            i_max = 1000 * current_limit_a
+            panels.append(actuator_panel(title, "mA", 1000 * current, t_ends, -i_max, i_max, wide=True, off_scale=True))
+        else:
+            panels.append(Panel(title, "mA", six(1000 * current), wide=True))
+    return panels
+
+
+def vehicle_attitude(frame: pd.DataFrame, path: Path) -> VehicleAttitude | None:
+    """The vehicle's attitude from the ``vehicle_roll``, ``vehicle_pitch``, ``vehicle_yaw`` columns (rad), or None.
+
+    Raises
+    ------
+    DataError
+        A non-finite attitude value.
+    """
+    names = [f"vehicle_{a}" for a in ("roll", "pitch", "yaw")]
+    if not all(n in frame.columns for n in names):
+        return None
+    a = columns(frame, names, path)
+    return VehicleAttitude(columns(frame, ["t"], path)[:, 0], a[:, 0], a[:, 1], a[:, 2])
+
+
+def attitude_panels(attitude: VehicleAttitude) -> list[Panel]:
+    """The vehicle's bank and pitch (deg), and its heading (deg, unwrapped), side by side.
+
+    Two panels, not one: a turn's heading sweeps hundreds of degrees and would
+    flatten a 25° bank on a shared axis.  The heading is unwrapped so that a turn
+    through north is one line, not a jump of 360°.
+    """
+    roll, pitch = np.degrees(attitude.roll), np.degrees(attitude.pitch)
+    heading = np.degrees(np.unwrap(attitude.yaw))
+    return [
+        Panel(
+            "vehicle attitude",
+            "deg",
+            (Series("roll (bank)", roll, AXIS_COLOURS[0]), Series("pitch", pitch, AXIS_COLOURS[1])),
+        ),
+        Panel("vehicle heading (yaw, unwrapped)", "deg", (Series("yaw", heading, AXIS_COLOURS[2]),)),
+    ]
+
+
+def _current_limit(frame: pd.DataFrame, summary: dict) -> float | None:
+    """The servovalves' rated current i_max (A) of a demo run, from its peak current and that peak's share of i_max.
+
+    The demo's summary records the peak as ``tracking.peak_current_pct`` (% of
+    i_max) and its table the currents (``current_1..6``, A), not i_max itself.
+    """
+    tracking = summary.get("tracking")
+    share = tracking.get("peak_current_pct") if isinstance(tracking, dict) else None
+    names = [f"current_{j}" for j in range(1, 7)]
+    if not isinstance(share, (int, float)) or share <= 0 or not all(n in frame.columns for n in names):
+        return None
+    peak = float(np.nanmax(np.abs(frame[names].to_numpy(dtype=float))))
+    return peak / (share / 100.0) if peak > 0 else None
 
 
 def perception_name(summary: dict) -> str:
@@ -290,7 +395,7 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
     except MotionbaseError as err:  # a table the pipeline did not write: show the rest of the run
         perceived = ()
         not_perceived = Table("Perceived cues", ("", ""), (), f"Not shown: {err}")
-    panels = motion_panels(frame, path, r, pose, lengths, perceived)
+    panels = motion_panels(frame, path, r, pose, lengths, perceived, _current_limit(frame, summary))
     tables = _cue_tables(summary, perception)
     if not_perceived is not None:
         tables.append(not_perceived)
@@ -301,6 +406,7 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         title=title,
         t=t,
         motion=RigMotion(r, t, pose),
+        attitude=vehicle_attitude(frame, path),
         panels=panels,
         tables=tuple(tables),
         config=tuple(_config_tables(run_dir, path, summary, r)),
@@ -377,22 +483,31 @@ def _cue_tables(summary: dict, perception: str = DEFAULT_MODEL) -> list[Table]:
         tables.append(_false_cue_table(summary["false_cues"], perception))
     tracking = summary.get("tracking")
     if isinstance(tracking, dict):
-        rows = tuple(
-            (TRACKING_LABELS.get(k, k), short(v) if not isinstance(v, float) else f"{v:.4g}")
-            for k, v in tracking.items()
-        )
+        rows: list[tuple[str, str]] = []
+        for key, value in tracking.items():  # a known row's label names its unit; others get theirs from the key
+            rows += [(TRACKING_LABELS[key], _value(value))] if key in TRACKING_LABELS else field_rows(key, value)
+        # A key-value list: its cells are prose and numbers of different lengths, a two-column grid spreads them.
         tables.append(
             Table(
                 "Tracking (closed loop on the plant)",
-                ("quantity", "value"),
-                rows,
+                ("", ""),
+                tuple(rows),
                 "Errors of the measured actuator lengths against the washout's desired ones.",
             )
         )
-    other = [(k, short(v)) for k, v in summary.items() if k not in _SHOWN]
+    run_time = summary.get("run_time_s")
+    if isinstance(run_time, dict):
+        stages = tuple((str(k), f"{v:.3g} s" if isinstance(v, (int, float)) else short(v)) for k, v in run_time.items())
+        tables.append(Table("Run time", ("", ""), stages, "Wall time of each stage of the run that wrote it."))
+    other = [r for k, v in summary.items() if k not in _SHOWN and k != "run_time_s" for r in field_rows(k, v)]
     if other:
-        tables.append(Table("Other summary fields", ("field", "value"), tuple(other)))
+        tables.append(Table("Other summary fields", ("", ""), tuple(other)))
     return tables
+
+
+def _value(v: object) -> str:
+    """A tracking value whose label names its unit: floats to 4 significant digits."""
+    return f"{v:.4g}" if isinstance(v, float) else short(v)
 
 
 def _use_table(summary: dict) -> Table | None:
@@ -411,7 +526,7 @@ def _use_table(summary: dict) -> Table | None:
     rows = []
     for j in range(6):
         row = [str(j + 1), *(pct(summary[k][j]) for k, _ in present)]
-        if len(header) > len(present) + 1:
+        if isinstance(elong, list) and len(header) > len(present) + 1:
             row.append(f"{1000 * elong[j]:.1f}")
         rows.append(tuple(row))
     return Table(
@@ -444,20 +559,22 @@ def _violations_table(violations: list) -> Table:
 
 
 def delay_text(delay_s: float | None, at_search_limit: bool = False) -> str:
-    """A cue delay (s) for a table: 2 decimals; at the search limit, a bound (``≥ 2.00``, ``≤ -2.00``).
+    """A cue delay (s) for a table: 2 decimals, a true minus; at the search limit a bound (``≥ 2.00``, ``≤ −2.00``).
 
     :func:`motionbase.cueing.quality.cue_quality` flags a delay whose
     cross-correlation peak lay on the edge of the ±``max_delay`` search window:
     the true delay is at least that long, in that direction (> 0: the
-    simulator lags; < 0: it leads).
+    simulator lags; < 0: it leads), so a lead at the limit is at most −2 s.
 
     Examples
     --------
-    >>> delay_text(0.123), delay_text(2.0, True), delay_text(-2.0, True), delay_text(None)
-    ('0.12', '≥ 2.00', '≤ -2.00', '–')
+    >>> delay_text(0.123), delay_text(2.0, True), delay_text(-2.0, True), delay_text(-0.5), delay_text(None)
+    ('0.12', '≥ 2.00', '≤ −2.00', '−0.50', '–')
     """
-    text = num(delay_s, ".2f")
-    if at_search_limit and delay_s is not None:
+    if delay_s is None:
+        return "–"
+    text = f"{delay_s:.2f}".replace("-", "−")
+    if at_search_limit:
         text = ("≥ " if delay_s > 0 else "≤ ") + text
     return text
 
@@ -474,7 +591,7 @@ def _quality_table(quality: dict) -> Table:
             rms = s.get("rms_error")
             row += [
                 num(None if rms is None else rms * scale),
-                num(s.get("correlation"), ".2f"),
+                num(s.get("correlation"), ".2f").replace("-", "−"),  # the same minus sign as the delays
                 delay_text(s.get("delay_s"), bool(s.get("delay_at_search_limit"))),
             ]
         rows.append(tuple(row))
@@ -547,16 +664,20 @@ def _config_tables(run_dir: Path, table: Path, summary: dict, rig: StewartRig) -
     washout = summary.get("washout")
     cueing = summary.get("cueing")
     if isinstance(cueing, dict) and isinstance(cueing.get("parameters"), dict):
-        title = f"Cueing ({cueing.get('algorithm', '?')})"
-        rows = tuple((k, short(v)) for k, v in flatten(cueing["parameters"]))
-        tables.append(Table(title, ("", ""), rows, "As recorded in summary.json (SI units)."))
+        params = cueing["parameters"]
+        if cueing.get("algorithm") == "classical" and is_washout(params):
+            tables += washout_table(params, "As recorded in summary.json.")
+        else:
+            title = f"Cueing ({cueing.get('algorithm', '?')})"
+            rows = tuple((k, short(v)) for k, v in flatten(params))
+            tables.append(Table(title, ("", ""), rows, "As recorded in summary.json (SI units)."))
     elif washout:
         try:
-            data, where = presets.load_toml("washout", washout, "washout")
+            model = load_washout(washout)
         except ConfigError as err:
             tables.append(Table("Washout", ("", ""), (("name", str(washout)),), f"Parameters not shown: {err}"))
         else:
-            tables.append(Table("Washout", ("", ""), tuple((k, short(v)) for k, v in flatten(data)), f"From {where}."))
+            tables += washout_table(washout_parameters(model), f"The preset or file {washout!r}, loaded now.")
     described = summary.get("columns")
     if isinstance(described, dict):
         tables.append(
@@ -565,6 +686,167 @@ def _config_tables(run_dir: Path, table: Path, summary: dict, rig: StewartRig) -
             )
         )
     return tables
+
+
+#: The classical washout's filters (:func:`motionbase.cueing.washout.parameters`), as the report names them.
+_WASHOUT_CHANNELS = (
+    *(("translational", a, f"translational {a} (high-pass of f_{a})") for a in "xyz"),
+    ("tilt", "roll", "tilt roll (low-pass of f_y)"),
+    ("tilt", "pitch", "tilt pitch (low-pass of f_x)"),
+    *(("rotational", a, f"rotational {a} (high-pass of its rate)") for a in ("roll", "pitch", "yaw")),
+)
+#: Relative spread within which two real poles count as one repeated pole (np.roots splits a double root by
+#: about √ε, a triple one by ∛ε ≈ 6e-6): a repeated real pair is a critically damped second-order term.
+_REPEATED_POLE_RTOL = 1e-4
+
+
+def is_washout(params: dict) -> bool:
+    """Whether cueing parameters are a classical washout's (:func:`motionbase.cueing.washout.parameters`)."""
+    return all(isinstance(params.get(group), dict) for group in ("translational", "tilt", "rotational"))
+
+
+def filter_terms(num: list[float], den: list[float]) -> dict:
+    """A rational filter in engineering form, from the roots of its denominator.
+
+    A complex pole pair is a second-order term with natural frequency
+    ``ω_n = |p|`` and damping ``ζ = −Re p / |p|`` (a repeated real pole counts as
+    one with ζ = 1); a filter with neither reads its two fastest real poles
+    ``−b₁, −b₂`` as an overdamped one (``ω_n = √(b₁b₂)``, ``ζ = (b₁+b₂)/(2ω_n)``),
+    the form the presets give (paper 000's ``s² + 8.68 s + 9.61``: ω_n 3.1, ζ 1.4);
+    any other real pole ``p`` is a first-order break at ``−p`` rad/s.  The
+    numerator says the kind: ``c sᵏ`` with ``k`` the order is a high-pass (gain
+    ``c`` at high frequency), a constant a low-pass (its DC gain).
+
+    Returns
+    -------
+    dict
+        ``kind`` (text), ``order`` (of the denominator), ``pairs`` [(ω_n, ζ)], ``breaks`` [rad/s], fastest last.
+
+    Examples
+    --------
+    >>> t = filter_terms([1, 0, 0, 0], [1.0, 5.5, 8.75, 3.125])  # s²/(s²+5s+6.25) · s/(s+0.5)
+    >>> t["kind"], t["order"], [(round(w, 6), round(z, 6)) for w, z in t["pairs"]], [round(b, 6) for b in t["breaks"]]
+    ('high-pass', 3, [(2.5, 1.0)], [0.5])
+    >>> filter_terms([4.0], [1.0, 2.8, 4.0])["kind"]
+    'low-pass, DC gain 1'
+    >>> t = filter_terms([1, 0, 0, 0], [1.0, 8.88, 11.346, 1.922])  # s²/(s²+8.68s+9.61) · s/(s+0.2)
+    >>> [(round(w, 3), round(z, 3)) for w, z in t["pairs"]], [round(b, 6) for b in t["breaks"]]
+    ([(3.1, 1.4)], [0.2])
+    """
+    num_a = np.trim_zeros(np.asarray(num, dtype=float), "f")
+    den_a = np.trim_zeros(np.asarray(den, dtype=float), "f")
+    order = len(den_a) - 1
+    if num_a.size == 0 or not np.any(num_a):
+        return {"kind": "off", "order": 0, "pairs": [], "breaks": []}
+    zeros_at_origin = len(num_a) - len(np.trim_zeros(num_a, "b"))
+    if zeros_at_origin == order and zeros_at_origin == len(num_a) - 1:
+        gain = num_a[0] / den_a[0]
+        kind = "high-pass" + ("" if np.isclose(gain, 1.0) else f", gain {gain:.3g}")
+    elif len(num_a) == 1:
+        kind = f"low-pass, DC gain {num_a[0] / den_a[-1]:.3g}"
+    else:
+        kind = f"{len(num_a) - 1}/{order} rational, {zeros_at_origin} zero(s) at s = 0"
+    poles = list(np.roots(den_a)) if order > 0 else []
+    pairs = [(float(abs(p)), float(-p.real / abs(p))) for p in poles if p.imag > 1e-9 * max(abs(p), 1.0)]
+    rates = sorted(float(-p.real) for p in poles if abs(p.imag) <= 1e-9 * max(abs(p), 1.0))  # break rates
+    breaks = []
+    while rates:
+        b = rates.pop()
+        if rates and abs(rates[-1] - b) <= _REPEATED_POLE_RTOL * max(abs(b), 1e-12):
+            pairs.append(((b + rates.pop()) / 2, 1.0))  # the two halves of a split double root
+        else:
+            breaks.append(b)
+    if not pairs and len(breaks) >= 2 and all(b > 0 for b in breaks[:2]):
+        # An overdamped second-order term, as the presets write one (paper 000's s² + 8.68 s + 9.61): the two
+        # fastest real poles, ω_n = √(b₁b₂), ζ = (b₁ + b₂)/(2ω_n) > 1; the same filter as the two breaks.
+        b1, b2 = breaks.pop(0), breaks.pop(0)
+        w = math.sqrt(b1 * b2)
+        pairs.append((w, (b1 + b2) / (2 * w)))
+    pairs.sort()
+    breaks.sort()
+    return {"kind": kind, "order": order, "pairs": pairs, "breaks": breaks}
+
+
+def washout_table(params: dict, where: str = "") -> list[Table]:
+    """A classical washout (:func:`motionbase.cueing.washout.parameters`) in engineering form, three tables.
+
+    "Washout filters": per channel its kind, order, natural frequencies ω_n
+    (rad/s) and damping ζ, and first-order break frequencies (rad/s)
+    (:func:`filter_terms`); "Washout scaling and limits" (the input stage and the
+    tilt-rate limit, in deg/s); the filters' raw coefficients, collapsed.
+    """
+    rows, coefficients = [], []
+    for group, axis, label in _WASHOUT_CHANNELS:
+        f = params[group].get(axis) if isinstance(params.get(group), dict) else None
+        if not isinstance(f, dict) or "num" not in f or "den" not in f:
+            rows.append((label, "–", "–", "–", "–", "–"))
+            continue
+        terms = filter_terms(f["num"], f["den"])
+        rows.append(
+            (
+                label,
+                terms["kind"],
+                str(terms["order"]),
+                ", ".join(f"{w:.3g}" for w, _ in terms["pairs"]) or "–",
+                ", ".join(f"{z:.3g}" for _, z in terms["pairs"]) or "–",
+                ", ".join(f"{b:.3g}" for b in terms["breaks"]) or "–",
+            )
+        )
+        coefficients.append((label, _coefficients(f["num"]), _coefficients(f["den"])))
+    tables = [
+        Table(
+            f"Washout filters ({params.get('name', '?')})",
+            ("channel", "filter", "order", "natural frequency ω_n (rad/s)", "damping ζ", "break frequency (rad/s)"),
+            tuple(rows),
+            "From the roots of each filter's denominator: a complex pair (or a repeated real pole) is a "
+            "second-order term s² + 2ζω_n s + ω_n²; a real pole a first-order break s + ω_b. " + where,
+        )
+    ]
+
+    def per_axis(key: str, unit: str = "", scale: float = 1.0) -> str:
+        values = params.get(key)
+        if not isinstance(values, list) or not values:
+            return "–"
+        if all(v is None for v in values):
+            return "none"
+        return ", ".join("none" if v is None else f"{scale * v:.3g}" for v in values) + (f" {unit}" if unit else "")
+
+    deg = float(np.degrees(1.0))
+    gravity = params.get("gravity")
+    scaling = (
+        ("name", str(params.get("name", "–"))),
+        ("description", Cell(str(params.get("description") or "–"), wrap=True)),
+        ("source", Cell(str(params.get("source") or "–"), wrap=True)),
+        ("specific-force gain (x, y, z)", per_axis("specific_force_gain")),
+        ("specific-force limit (x, y, z)", per_axis("specific_force_limit", "m/s²")),
+        ("angular-rate gain (roll, pitch, yaw)", per_axis("angular_velocity_gain")),
+        ("angular-rate limit (roll, pitch, yaw)", per_axis("angular_velocity_limit", "deg/s", deg)),
+        ("tilt-rate limit (roll, pitch)", per_axis("tilt_rate_limit", "deg/s", deg)),
+        ("gravity", f"{gravity:.6g} m/s²" if isinstance(gravity, (int, float)) else "–"),
+    )
+    tables.append(
+        Table(
+            f"Washout scaling and limits ({params.get('name', '?')})",
+            ("", ""),
+            scaling,
+            "Gains and limits act on the vehicle's specific force as its deviation from 1 g at rest.",
+        )
+    )
+    tables.append(
+        Table(
+            f"Washout filter coefficients ({params.get('name', '?')})",
+            ("channel", "numerator", "denominator"),
+            tuple(coefficients),
+            "Highest power of s first.",
+            collapsed=True,
+        )
+    )
+    return tables
+
+
+def _coefficients(values: list) -> str:
+    """Polynomial coefficients to 6 significant digits (``8.88``, not the product's ``8.879999999999999``)."""
+    return ", ".join(f"{float(c):.6g}" for c in values) if isinstance(values, list) else short(values)
 
 
 def _cueing_name(summary: dict, missing: str) -> str:

@@ -16,11 +16,13 @@ This module reads the run's files only; it does not import the experiment's runn
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from motionbase.cueing.report_content import is_washout, washout_table
 from motionbase.errors import DataError
 from motionbase.platform.rig import StewartRig
 from motionbase.report.content import Cell, Panel, ReportContent, RigArgument, Series, Table, register_run_kind
@@ -278,9 +280,13 @@ def _comparison_config(run_dir: Path, summary: dict, rig: StewartRig, missing: l
     )
     for a in summary.get("algorithms") or []:
         if isinstance(a, dict) and isinstance((a.get("cueing") or {}).get("parameters"), dict):
-            tables.append(
-                kv_table(f"Parameters: {a.get('name', '?')}", flatten(a["cueing"]["parameters"]), collapsed=True)
-            )
+            params = a["cueing"]["parameters"]
+            if a["cueing"].get("algorithm") == "classical" and is_washout(params):
+                # A washout's filters as ω_n, ζ and break frequencies, like the cue report; the rest collapsed.
+                filters, scaling, coefficients = washout_table(params, f"Algorithm {a.get('name', '?')}.")
+                tables += [filters, replace(scaling, collapsed=True), coefficients]
+            else:
+                tables.append(kv_table(f"Parameters: {a.get('name', '?')}", flatten(params), collapsed=True))
     tables.append(rig_table(rig))
     return tables
 

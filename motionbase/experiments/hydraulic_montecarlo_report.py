@@ -543,6 +543,18 @@ def _distribution_text(d: Mapping, unit: str) -> str:
     return text
 
 
+#: The study's counts and timing in its summary: key, label, unit.
+_RUN_COUNTS = (
+    ("variants", "variants", ""),
+    ("computed", "computed now", ""),
+    ("reused", "reused from an earlier run", ""),
+    ("failed", "failed", ""),
+    ("workers", "workers", ""),
+    ("wall_s", "wall time", "s"),
+    ("variants_per_s", "throughput", "variants/s"),
+)
+
+
 def _config(run_dir: Path, summary: Mapping, variants_path: Path, missing: list[str]) -> list[Table]:
     run = [
         ("kind", "hydraulic-montecarlo experiment"),
@@ -556,9 +568,11 @@ def _config(run_dir: Path, summary: Mapping, variants_path: Path, missing: list[
         ("draws", str(summary.get("samples", "–"))),
         ("runs table", variants_path.name if variants_path.is_file() else "not found"),
     ]
-    for key in ("variants", "computed", "reused", "failed", "workers", "wall_s", "variants_per_s"):
+    for key, label, unit in _RUN_COUNTS:
         if key in summary:
-            run.append((key.replace("_", " "), summary[key]))
+            value = summary[key]
+            text = "–" if value is None else f"{value:.4g} {unit}".strip() if isinstance(value, float) else value
+            run.append((label, text))
     run += [("python", str(summary.get("python", "–"))), ("report", version_text())]
     if missing:
         run.append(("figures not found", ", ".join(missing)))

@@ -305,11 +305,43 @@ def _hydraulic_config(
     tables = [kv_table("Run", run)]
     for key, title in (("friction", "Actuator friction (plant)"), ("servovalve", "Servovalves")):
         if isinstance(summary.get(key), dict):
-            tables.append(kv_table(title, flatten(summary[key])))
+            tables.append(kv_table(title, _labelled(summary[key], _PARAMETER_LABELS)))
     if isinstance(summary.get("gains"), dict):
-        tables.append(kv_table("Controller gains (k_p = ω², k_v = 2ω)", flatten(summary["gains"])))
+        tables.append(kv_table("Controller gains (k_p = ω², k_v = 2ω)", _labelled(summary["gains"], _GAIN_LABELS)))
     tables.append(rig_table(rig))
     return tables
+
+
+#: Friction (:class:`motionbase.friction.FrictionParams`) and servovalve
+#: (:class:`motionbase.hydraulic.servovalve.ServovalveParams`) fields: label, unit, factor from SI.
+_PARAMETER_LABELS = {
+    "coulomb_n": ("Coulomb friction force", "N", 1.0),
+    "stiction_n": ("stiction (breakaway) force", "N", 1.0),
+    "viscous_n_s_per_m": ("viscous friction coefficient", "N·s/m", 1.0),
+    "stribeck_velocity_m_s": ("Stribeck velocity", "m/s", 1.0),
+    "zero_velocity_m_s": ("zero-velocity band (stiction holds)", "m/s", 1.0),
+    "k0": ("leakage-path coefficient K0 (eq. 42)", "m³/(s·√Pa)", 1.0),
+    "k1": ("main-path gain K1 (eq. 42)", "m³/(s·A·√Pa)", 1.0),
+    "p_s": ("supply pressure p_S", "MPa", 1e-6),
+    "p_t": ("return pressure p_T", "MPa", 1e-6),
+    "a1": ("piston-side area A1", "cm²", 1e4),
+    "a2": ("rod-side area A2", "cm²", 1e4),
+    "i_max": ("rated current i_max", "mA", 1e3),
+}
+#: The controller's gains per natural frequency: k_p in 1/s², k_v in 1/s.
+_GAIN_LABELS = {"kp": ("k_p", "1/s²", 1.0), "kv": ("k_v", "1/s", 1.0)}
+
+
+def _labelled(data: dict, labels: dict) -> list[tuple[str, str]]:
+    """A summary block as rows: known fields by name with their unit, nested blocks as ``"block: field"``."""
+    rows = []
+    for key, value in flatten(data):
+        *outer, last = key.split(".")
+        label, unit, scale = labels.get(last, (last.replace("_", " "), "", 1.0))
+        label = ": ".join([*outer, label])
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        rows.append((label, f"{scale * value:.4g} {unit}".strip() if number else str(value)))
+    return rows
 
 
 def _is_hydraulic_robustness_run(run_dir: Path, summary: dict | None) -> bool:

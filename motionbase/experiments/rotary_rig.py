@@ -60,9 +60,11 @@ at a time, as paper 001 saw ("does not track the reference smoothly", §V.D),
 and near the spring mode the closed loop amplifies the chirp reference.
 
 Writes to ``out_dir``: ``summary.json``, ``models.json``, ``models.md``,
-``table1.csv``/``.md``, ``table2.csv``/``.md``, ``manoeuvres.csv``/``.md`` and
-``fig05_*.png`` … ``fig21_*.png`` (plus ``fig_steps.png``) and ``report.html``
-(:mod:`motionbase.report.build`; ``summary.json`` says ``"kind": "rotary-rig"``).
+``table1.csv``/``.md``, ``table2.csv``/``.md``, ``manoeuvres.csv``/``.md``,
+``manoeuvres.parquet`` (each manoeuvre's reference, measured angles and PWM on
+one time line, for the report's animation), ``fig05_*.png`` … ``fig21_*.png``
+(plus ``fig_steps.png``) and ``report.html`` (:mod:`motionbase.report.build`;
+``summary.json`` says ``"kind": "rotary-rig"``).
 """
 
 from __future__ import annotations
@@ -77,6 +79,7 @@ import numpy as np
 
 from motionbase.errors import MotionbaseError
 from motionbase.experiments.rotary_rig_outputs import (
+    MANOEUVRES_SERIES_FILE,
     PAPER_TABLE1,
     _draw,
     _Figures,
@@ -510,6 +513,11 @@ def run_rotary_rig(
 
     advance("tables")
     summary = _summarise(cfg, quick, ident, tune, steps, rates, bw_rig, flight_metrics, manoeuvres, figs.files)
+    # The travel, for the report's animation and stroke-use readouts (the rig file may move after the run).
+    summary["angle_limits_deg"] = {
+        a: {"min": math.degrees(plant.angle_min[j]), "max": math.degrees(plant.angle_max[j])}
+        for j, a in enumerate(AXES)
+    }
     _write_outputs(out_dir, summary, ident, tune, steps, rates, manoeuvres)
     summary["files"] = sorted(
         summary["files"]
@@ -523,6 +531,7 @@ def run_rotary_rig(
             "table2.md",
             "manoeuvres.csv",
             "manoeuvres.md",
+            MANOEUVRES_SERIES_FILE,
         ]
         + (["report.html"] if report else [])
     )

@@ -2,7 +2,9 @@
 
 :func:`motionbase.experiments.rotary_rig.run_rotary_rig` computes the stages;
 this module turns their results into ``summary.json``, ``models.*``,
-``table1.*``, ``table2.*``, ``manoeuvres.*`` and the PNG figures.
+``table1.*``, ``table2.*``, ``manoeuvres.*`` (the tracking table, and
+``manoeuvres.parquet``: every manoeuvre's time series for the report's
+animation and plots) and the PNG figures.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 
 import control
 import numpy as np
+import pandas as pd
 
 from motionbase.io import write_atomic, write_text
 from motionbase.rotary import analysis as ra
@@ -23,6 +26,16 @@ from motionbase.rotary import plant as rp
 from motionbase.rotary.pid import PidModel
 
 AXES = rp.AXES
+
+#: The manoeuvres' time series: one continuous time line, the manoeuvres one after another.
+MANOEUVRES_SERIES_FILE = "manoeuvres.parquet"
+MANOEUVRE_COLUMNS = (
+    "t",
+    "manoeuvre",
+    *(f"ref_{a}" for a in AXES),
+    *AXES,
+    *(f"pwm_{j + 1}" for j in range(len(AXES))),
+)
 
 #: Paper 001 Table 1 and Table 2, for comparison.
 PAPER_TABLE1 = {
@@ -464,6 +477,54 @@ def _write_outputs(out_dir: Path, summary, ident, tune, steps, rates, manoeuvres
         note="Error and lag of the measured (ADC) platform angle against the reference; rate-limited: time "
         "the controller commanded the full supply voltage.",
     )
+    write_manoeuvre_series(out_dir, manoeuvres, summary["sample_time_s"])
+
+
+def manoeuvre_series(manoeuvres: dict, dt: float) -> pd.DataFrame:
+    """The manoeuvres' reference and measured angles and PWM as one table on one continuous time line.
+
+    Each manoeuvre is placed after the previous one, one sample ``dt`` after
+    its last sample, so that ``t`` increases throughout and a manoeuvre starts
+    where its ``manoeuvre`` name first appears.  Row k of a manoeuvre is its
+    reference sample k, the measured (ADC) angles read at that instant and the
+    PWM the controller sent from it (the alignment of
+    :func:`motionbase.experiments.rotary_rig._tracking`).
+
+    Parameters
+    ----------
+    manoeuvres : name → ``{"reference": ManoeuvreReference, "run": ClosedLoopRun, "measured": (N, 3) rad}``.
+    dt : control sample time, s.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`MANOEUVRE_COLUMNS`: ``t`` (s), ``manoeuvre``, ``ref_roll``,
+        ``ref_pitch``, ``ref_yaw``, ``roll``, ``pitch``, ``yaw`` (rad),
+        ``pwm_1`` … ``pwm_3`` (counts, roll, pitch, yaw).
+    """
+    parts, start = [], 0.0
+    for name, m in manoeuvres.items():
+        ref = m["reference"]
+        t = np.asarray(ref.t, dtype=float)
+        n = len(t)
+        part = {"t": start + (t - t[0]), "manoeuvre": [name] * n}
+        for j, a in enumerate(AXES):
+            part[f"ref_{a}"] = np.asarray(ref.angles, dtype=float)[:, j]
+        for j, a in enumerate(AXES):
+            part[a] = np.asarray(m["measured"], dtype=float)[:n, j]
+        for j in range(len(AXES)):
+            part[f"pwm_{j + 1}"] = np.asarray(m["run"].pwm, dtype=float)[:n, j]
+        parts.append(pd.DataFrame(part, columns=list(MANOEUVRE_COLUMNS)))
+        start = float(part["t"][-1]) + dt if n else start
+    if not parts:
+        return pd.DataFrame({c: [] for c in MANOEUVRE_COLUMNS})
+    return pd.concat(parts, ignore_index=True)
+
+
+def write_manoeuvre_series(out_dir: Path, manoeuvres: dict, dt: float) -> Path:
+    """Write :func:`manoeuvre_series` as ``manoeuvres.parquet`` (atomically)."""
+    frame = manoeuvre_series(manoeuvres, dt)
+    return write_atomic(out_dir / MANOEUVRES_SERIES_FILE, lambda tmp: frame.to_parquet(tmp, index=False))
 
 
 def _draw(

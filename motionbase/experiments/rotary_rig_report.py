@@ -2,9 +2,14 @@
 
 A run of :func:`motionbase.experiments.rotary_rig.run_rotary_rig` holds
 ``summary.json``, ``table1.csv``, ``table2.csv``, ``manoeuvres.csv`` (notes
-from their ``.md`` twins) and the PNGs in ``files``.  Its report has no 3D
-view (the rig is not a Stewart platform): validation fits, Table 1 and Table 2
-analogues, manoeuvre tracking, tuning, bandwidths; the PNG figures.
+from their ``.md`` twins), ``manoeuvres.parquet`` (the manoeuvres' time
+series) and the PNGs in ``files``.  Its report animates the 3-DOF rig through
+the manoeuvres (:class:`~motionbase.report.content.RotaryMotion`, the
+reference drawn as a ghost) beside interactive plots of reference and measured
+angles per axis and the controller's PWM; then validation fits, Table 1 and
+Table 2 analogues, manoeuvre tracking, tuning, bandwidths; the PNG figures.
+Runs written before ``manoeuvres.parquet`` existed load without the animation
+and the plots.
 
 This module reads the run's files only; it does not import the experiment's
 runner (which calls :func:`motionbase.report.build.build_report`).
@@ -12,12 +17,25 @@ runner (which calls :func:`motionbase.report.build.build_report`).
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 
 import numpy as np
 
-from motionbase.report.content import Cell, ReportContent, RigArgument, Table, register_run_kind
+from motionbase.errors import ConfigError, DataError
+from motionbase.report.content import (
+    Cell,
+    Panel,
+    ReportContent,
+    RigArgument,
+    RotaryMotion,
+    Series,
+    Table,
+    register_run_kind,
+)
 from motionbase.report.tables import (
+    columns,
     csv_table,
     flatten,
     kv_table,
@@ -26,23 +44,42 @@ from motionbase.report.tables import (
     num,
     read_pictures,
     read_summary,
+    read_table,
     short,
     verdict,
     version_text,
 )
 
-__all__ = ["rotary_rig_content"]
+__all__ = ["human_header", "rotary_rig_content"]
+
+AXES = ("roll", "pitch", "yaw")
+#: The run's time series (written by :mod:`motionbase.experiments.rotary_rig_outputs`).
+SERIES_FILE = "manoeuvres.parquet"
+REFERENCE_COLOUR = "#7f7f7f"
+MEASURED_COLOUR = "#1f77b4"
+LIMIT_COLOUR = "#d62728"
+PWM_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c")
+#: Unit suffixes of the run's CSV column names and how a header says them.
+_UNIT_SUFFIXES = {"_s": "s", "_pct": "%", "_deg": "°", "_deg_s": "°/s", "_hz": "Hz"}
 
 
 def rotary_rig_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
-    """A run of :func:`motionbase.experiments.rotary_rig.run_rotary_rig` as report content (no 3D view).
+    """A run of :func:`motionbase.experiments.rotary_rig.run_rotary_rig` as report content.
 
-    Tables from ``summary.json`` and the run's ``table1.csv``, ``table2.csv`` and
-    ``manoeuvres.csv`` (with the notes of their ``.md`` twins); its PNG figures.
-    ``rig`` is ignored: the rotary rig is not a Stewart platform.
+    The animation and the plots from ``manoeuvres.parquet`` (none for older
+    runs without it); tables from ``summary.json`` and the run's
+    ``table1.csv``, ``table2.csv`` and ``manoeuvres.csv`` (with the notes of
+    their ``.md`` twins); its PNG figures.  ``rig`` is ignored: the travel
+    limits are the run's (``summary.json``), and the rotary rig is not a
+    Stewart platform.
+
+    Raises
+    ------
+    DataError
+        A file of the run is missing, unreadable or inconsistent (named).
     """
     summary = read_summary(run_dir)
-    axes = ("roll", "pitch", "yaw")
+    axes = AXES
     fit = need(summary, "fit_pct", dict, run_dir)
     tuning = summary.get("tuning") if isinstance(summary.get("tuning"), dict) else {}
     headline = [(f"{a} fit", f"{fit[a]:.1f} %", "") for a in axes if isinstance(fit.get(a), (int, float))]
@@ -75,18 +112,116 @@ def rotary_rig_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         config.append(kv_table("Tuning spec", flatten(summary["tuning_spec"])))
     if isinstance(summary.get("config"), dict):
         config.append(kv_table("Configuration", flatten(summary["config"]), collapsed=True))
+    motion, panels = _motion_and_panels(run_dir, summary)
     return ReportContent(
         kind="rotary-rig",
         title=f"rotary rig (paper 001) — {summary.get('rig', '?')}" + (" (quick)" if summary.get("quick") else ""),
-        t=np.zeros(0),
-        motion=None,
-        panels=(),
+        t=np.zeros(0) if motion is None else motion.t,
+        motion=motion,
+        panels=panels,
         tables=tuple(tables),
         config=tuple(config),
         headline=tuple(headline),
         source_dir=str(run_dir),
         figures=pictures,
     )
+
+
+def human_header(name: str) -> str:
+    """A CSV column name as a table header: ``"rise_s (rig)"`` → ``"rise (s, rig)"``, ``"lag_s"`` → ``"lag (s)"``.
+
+    A name without a unit suffix (``_s``, ``_pct``, ``_deg``, ``_deg_s``, ``_hz``) is kept as it is.
+
+    Examples
+    --------
+    >>> [human_header(h) for h in ("rise_s (rig)", "overshoot_pct", "final_error_deg (model)", "kp", "axis")]
+    ['rise (s, rig)', 'overshoot (%)', 'final error (°, model)', 'kp', 'axis']
+    """
+    m = re.fullmatch(r"([a-z_]+?)(_deg_s|_deg|_pct|_hz|_s)(?: \((.+)\))?", name)
+    if m is None:
+        return name
+    base, suffix, qualifier = m.groups()
+    unit = _UNIT_SUFFIXES[suffix] + (f", {qualifier}" if qualifier else "")
+    return f"{base.replace('_', ' ')} ({unit})"
+
+
+def _limits(run_dir: Path, summary: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The run's travel (rad): ``summary["angle_limits_deg"]``, else the limits of the rig the summary names."""
+    limits = summary.get("angle_limits_deg")
+    if isinstance(limits, dict):
+        try:
+            lo = [math.radians(float(limits[a]["min"])) for a in AXES]
+            hi = [math.radians(float(limits[a]["max"])) for a in AXES]
+        except (KeyError, TypeError, ValueError):
+            raise DataError(
+                f"{run_dir}/summary.json: angle_limits_deg: needs min and max for {', '.join(AXES)}"
+            ) from None
+        return np.array(lo), np.array(hi)
+    from motionbase.rigs import load_rig  # a run from before the summary carried its limits
+
+    try:
+        rig = load_rig(str(summary.get("rig")))
+    except ConfigError as err:
+        raise DataError(f"{run_dir}/summary.json: no angle_limits_deg, and its rig cannot be loaded: {err}") from None
+    axes_ = getattr(rig, "axes", None)
+    if axes_ is None:
+        raise DataError(f"{run_dir}/summary.json: rig {summary.get('rig')!r} is not a rotary rig")
+    return np.array([a.min_angle for a in axes_]), np.array([a.max_angle for a in axes_])
+
+
+def _motion_and_panels(run_dir: Path, summary: dict) -> tuple[RotaryMotion | None, tuple[Panel, ...]]:
+    """The animation and the interactive plots from ``manoeuvres.parquet``; (None, ()) for a run without it."""
+    path = run_dir / SERIES_FILE
+    if not path.is_file():
+        return None, ()
+    frame = read_table(path)
+    t = columns(frame, ["t"], path)[:, 0]
+    if len(t) == 0:
+        return None, ()
+    if np.any(np.diff(t) <= 0):
+        raise DataError(f"{path}: column 't' must increase")
+    if "manoeuvre" not in frame.columns:
+        raise DataError(f"{path}: missing column 'manoeuvre'")
+    reference = columns(frame, [f"ref_{a}" for a in AXES], path)
+    angles = columns(frame, list(AXES), path)
+    pwm = columns(frame, [f"pwm_{j + 1}" for j in range(3)], path)
+    names = frame["manoeuvre"].astype(str).to_numpy()
+    starts = np.flatnonzero(np.r_[True, names[1:] != names[:-1]])
+    lo, hi = _limits(run_dir, summary)
+    motion = RotaryMotion(
+        t=t,
+        angles=angles,
+        angle_min=lo,
+        angle_max=hi,
+        reference=reference,
+        segments=tuple((float(t[k]), str(names[k])) for k in starts),
+    )
+    ends = np.array([t[0], t[-1]])
+    panels = [
+        Panel(
+            a,
+            "deg",
+            (
+                Series("reference", np.degrees(reference[:, j]), REFERENCE_COLOUR, "dash"),
+                Series("measured", np.degrees(angles[:, j]), MEASURED_COLOUR),
+                Series("limit", np.degrees([lo[j]] * 2), LIMIT_COLOUR, "dot", group="limit", t=ends),
+                Series("limit", np.degrees([hi[j]] * 2), LIMIT_COLOUR, "dot", group="limit", t=ends),
+            ),
+        )
+        for j, a in enumerate(AXES)
+    ]
+    panels.append(
+        Panel(
+            "PWM (128 = 0 V)",
+            "counts",
+            tuple(Series(a, pwm[:, j], PWM_COLOURS[j]) for j, a in enumerate(AXES)),
+        )
+    )
+    return motion, tuple(panels)
+
+
+def _human_table(table: Table) -> Table:
+    return Table(table.title, tuple(human_header(h) for h in table.header), table.rows, table.note, table.collapsed)
 
 
 def _rotary_tables(run_dir: Path, summary: dict, axes: tuple[str, ...]) -> list[Table]:
@@ -130,7 +265,7 @@ def _rotary_tables(run_dir: Path, summary: dict, axes: tuple[str, ...]) -> list[
     ):
         path = run_dir / f"{stem}.csv"
         if path.is_file():
-            tables.append(csv_table(path, title, md_note(run_dir / f"{stem}.md")))
+            tables.append(_human_table(csv_table(path, title, md_note(run_dir / f"{stem}.md"))))
     tuning, gains = summary.get("tuning", {}), summary.get("gains", {})
     if tuning:
         rows = []

@@ -7,8 +7,10 @@ setpoints through a file sink (:class:`motionbase.live.sinks.LogFileSink`,
 directory holding such a log is a run of kind ``drive``, with or without
 ``summary.json`` (:func:`find_drive_files` finds the files).  Its report shows
 the rig in 3D by forward kinematics of the logged lengths; lengths, velocities
-and accelerations against the limits, the pose, the loop's tick interval; the
-statistics as tables.
+and accelerations against the limits (limits far beyond the data named in the
+panel's title instead, :func:`motionbase.report.tables.actuator_panel`), the
+pose, the loop's tick interval; the statistics as tables.  The log records no
+vehicle motion, so the report has no attitude indicator.
 """
 
 from __future__ import annotations
@@ -199,6 +201,7 @@ def drive_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         title=f"drive log — {r.name}",
         t=t,
         motion=RigMotion(r, t[idx], pose_fk),
+        attitude=None,  # the log holds actuator lengths only (DRIVE_HEADER): no vehicle attitude to show
         panels=_drive_panels(r, t, lengths, velocity, acceleration, pose, dt),
         tables=(_use_table(r, lengths, velocity, acceleration, dt), *_drive_stats_tables(stats, stats_path)),
         config=(kv_table("Run", run), rig_table(r)),
@@ -266,7 +269,14 @@ def _drive_panels(
     return (
         actuator_panel("actuator lengths", "m", lengths, t_ends, lim.min_length, lim.max_length, wide=True),
         actuator_panel(
-            "actuator velocities", "m/s", velocity, t_ends, -lim.max_velocity, lim.max_velocity, legend=False
+            "actuator velocities",
+            "m/s",
+            velocity,
+            t_ends,
+            -lim.max_velocity,
+            lim.max_velocity,
+            legend=False,
+            off_scale=True,
         ),
         actuator_panel(
             "actuator accelerations",
@@ -276,6 +286,7 @@ def _drive_panels(
             -lim.max_acceleration,
             lim.max_acceleration,
             legend=False,
+            off_scale=True,
         ),
         *pose_panels(pose),
         Panel(
@@ -394,11 +405,11 @@ def _drive_stats_tables(stats: dict, path: Path | None) -> list[Table]:
     for key, title, first in (("modes", "Safety modes", "mode"), ("safety_flags", "Safety flags", "flag")):
         counts = stats.get(key)
         if isinstance(counts, dict):
-            rows = tuple(
+            shares = tuple(
                 (str(k), str(v), num(100 * v / ticks if ticks and isinstance(v, (int, float)) else None, ".1f"))
                 for k, v in counts.items()
             )
-            tables.append(Table(title, (first, "ticks", "of run (%)"), rows, "" if rows else "None raised."))
+            tables.append(Table(title, (first, "ticks", "of run (%)"), shares, "" if shares else "None raised."))
     tables.append(
         kv_table(
             "End of run",

@@ -95,6 +95,8 @@ LATE_PERIODS = 0.5
 AT_REST_TICKS, ESTOP_EXTRA_TICKS = 2, 5
 #: ``exit_reason`` when a second interrupt aborted the park.
 ESTOP_REASON = "interrupted twice: park aborted, e-stop (braked to a hold)"
+#: ``exit_reason`` of a park and of an e-stop commanded from the dashboard (``monitor``).
+MONITOR_PARK_REASON, MONITOR_ESTOP_REASON = "dashboard: park", "dashboard: e-stop"
 
 
 @runtime_checkable
@@ -268,6 +270,7 @@ def drive(
     on_tick: Callable[[DriveStats, float], None] | None = None,
     on_event: Callable[[str], None] | None = None,
     clock: Callable[[], float] = LOOP_CLOCK,
+    monitor: Any = None,
 ) -> DriveStats:
     """Run the fixed-rate loop until ``duration_s``, the end of a replay, Ctrl-C or a fault; then park.
 
@@ -284,6 +287,12 @@ def drive(
     on_tick : optional callable(stats, tick_time) called about twice a second (live display).
     on_event : optional callable(message) told what the loop decided (a second interrupt, a fault).
     clock : the loop's clock (s).
+    monitor : optional live dashboard (:class:`~motionbase.live.dashboard.snapshot.SnapshotWriter`): each tick
+        ``monitor.poll()`` (one read of shared memory) may return a command -- ``"pause"``/``"resume"`` (the
+        stage is ticked as paused: the safety stage HOLDs, and still fades when telemetry stops), ``"park"``
+        (exit reason :data:`MONITOR_PARK_REASON`) or ``"estop"`` (as a second interrupt; exit reason
+        :data:`MONITOR_ESTOP_REASON`); every ``monitor.interval_s`` of loop time, and once at the end,
+        ``monitor.publish(...)`` writes a snapshot without waiting on anything.
 
     Returns
     -------
@@ -321,7 +330,7 @@ def drive(
         try:
             with _Interrupt() as interrupt:
                 failure = _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, timeout,
-                               stop_when_source_ends, on_tick, on_event, clock)  # fmt: skip
+                               stop_when_source_ends, on_tick, on_event, clock, monitor)  # fmt: skip
         finally:
             try:
                 stats.source = dict(source.stats)
@@ -343,7 +352,7 @@ def drive(
 
 
 def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, timeout, stop_when_source_ends,
-         on_tick, on_event, clock) -> BaseException | None:  # fmt: skip
+         on_tick, on_event, clock, monitor=None) -> BaseException | None:  # fmt: skip
     """The loop itself (see the module docstring); returns the error that made it park, if any."""
     dt = 1.0 / rate_hz
     gap, late_after = MIN_GAP_PERIODS * dt, LATE_PERIODS * dt
@@ -362,6 +371,7 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
     k, deadline = 0, start
     prev = None
     next_report = start + DISPLAY_INTERVAL_S
+    held, next_publish = False, start  # the dashboard's pause; its next snapshot
     while True:
         now = clock()
         lateness = now - deadline
@@ -397,12 +407,22 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
             estop, estop_until = True, now + _estop_bound(model, dt)
             stats.exit_reason, stats.estopped = ESTOP_REASON, True
             tell("second interrupt: park aborted; e-stop: braking every actuator at its limit to a hold")
+        command = None if monitor is None else monitor.poll()
+        if command == "estop" and not estop:
+            estop, estop_until = True, now + _estop_bound(model, dt)
+            stats.exit_reason, stats.estopped = MONITOR_ESTOP_REASON, True
+            tell("dashboard: e-stop: braking every actuator at its limit to a hold")
+        elif command == "park" and not (park_requested or estop):
+            stats.exit_reason, park_requested = MONITOR_PARK_REASON, True
+            tell("dashboard: parking")
+        elif command in ("pause", "resume"):
+            held = command == "pause"  # a pause, not a stop: the safety stage still fades on lost telemetry
         if not park_requested and not estop:
             reason = _stop_reason(interrupt, duration_s, now - start, source, stop_when_source_ends)
             if reason:
                 stats.exit_reason, park_requested = reason, True
         try:
-            safe, status = stage.tick(now, h, sample, telemetry_ok, paused, park_requested, estop, False)
+            safe, status = stage.tick(now, h, sample, telemetry_ok, paused or held, park_requested, estop, False)
         except Exception as err:  # noqa: BLE001 - a failing stage: park through its safety stage, re-raise after
             if failure is None:
                 failure = err
@@ -432,6 +452,9 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
         stats.modes[mode] = stats.modes.get(mode, 0) + 1
         for flag in status.flag_names:
             stats.flags[flag] = stats.flags.get(flag, 0) + 1
+        if monitor is not None and now >= next_publish:
+            next_publish = now + monitor.interval_s
+            monitor.publish(now - start, now, stats, status, safe, source, last_rx, held)
         if estop:
             still = previous_safe is not None and np.array_equal(safe, previous_safe)
             at_rest_ticks = at_rest_ticks + 1 if still else 0
@@ -458,6 +481,8 @@ def _run(stage, source, sink, feedback, stats, interrupt, rate_hz, duration_s, t
         k = k_next
         deadline = start + k * dt
         sleep_until(deadline, clock, spin)
+    if monitor is not None:  # the last snapshot: the final setpoints and the exit reason
+        monitor.publish(now - start, now, stats, status, safe, source, last_rx, held, ended=True)
     return failure
 
 

@@ -1,12 +1,15 @@
 """One self-contained HTML report per run: the rig in 3D over time, linked plots, tables.
 
 :func:`build_report` reads a run directory and writes ``report.html`` beside
-its data: a single file that opens offline (plotly.js and all data embedded,
-nothing fetched), with
+its data: a single file that opens offline (the renderer, plotly.js and all data
+embedded, nothing fetched), with
 
-* a 3D animation of the platform and its six actuators, each leg coloured by
-  the share of its stroke in use (green → red as a limit nears), with
-  play/pause, speed and a time slider;
+* a 3D animation of the rig on a canvas (:mod:`motionbase.report.scene`,
+  ``static/scene3d.js``): a Stewart platform and its six actuators, each leg
+  coloured by the share of its stroke in use (green → red as a limit nears),
+  or the rotary rig's gimbal, with play/pause, step, loop, speed, a time
+  slider, camera presets and motion magnification, and the vehicle's attitude
+  beside it when the run has one;
 * time-series plots linked to it: a cursor follows the animation and a click
   on any plot moves the animation to that time;
 * the run's result tables, its static figures (an experiment's PNGs, inline)
@@ -19,7 +22,7 @@ from its files when it has none.  Each kind has one loader, registered in
 :data:`motionbase.report.content.RUN_KINDS` by the module that writes such
 runs, that turns the run directory into a
 :class:`~motionbase.report.content.ReportContent`; rendering
-(:mod:`motionbase.report.render`) is shared.  A run without a Stewart rig sets
+(:mod:`motionbase.report.render`) is shared.  A run without a rig to draw sets
 ``motion=None`` and gets the plots and tables without the 3D view.  The
 built-in kinds, and where their loaders live:
 
@@ -66,11 +69,11 @@ import motionbase.live.drive_report  # noqa: F401
 from motionbase.errors import ConfigError, DataError
 from motionbase.io import REPORT_FILE, SUMMARY_FILE, write_text
 from motionbase.report.content import RUN_KINDS, ReportContent, RigArgument
-from motionbase.report.plotly_figures import MAX_FRAMES, MAX_POINTS
-from motionbase.report.render import render_html
+from motionbase.report.plotly_figures import MAX_POINTS
+from motionbase.report.render import FRAME_RATE_HZ, MAX_FRAMES, render_html
 from motionbase.report.tables import read_summary
 
-__all__ = ["MAX_FRAMES", "MAX_POINTS", "build_report", "report_content", "run_kind"]
+__all__ = ["FRAME_RATE_HZ", "MAX_FRAMES", "MAX_POINTS", "build_report", "report_content", "run_kind"]
 
 
 def run_kind(run_dir: str | Path) -> str:
@@ -131,6 +134,7 @@ def build_report(
     rig: RigArgument = None,
     max_frames: int = MAX_FRAMES,
     max_points: int = MAX_POINTS,
+    frame_rate_hz: float = FRAME_RATE_HZ,
 ) -> Path:
     """Write the run's self-contained HTML report; return its path.
 
@@ -141,8 +145,10 @@ def build_report(
     rig : the rig the run used; default the preset named by the run (pass it for
         a run made with a rig from a TOML file, or a drive log of a rig other
         than ``electric-6dof`` whose statistics do not name it).
-    max_frames : at most this many 3D animation frames (evenly spaced samples, first and last included).
+    max_frames : at most this many frames of the rig's animation (evenly spaced times, first and last
+        included; each frame the nearest sample); a long run gets fewer than ``frame_rate_hz`` per second.
     max_points : at most this many points per time-series trace (every k-th sample).
+    frame_rate_hz : frames of the animation per second of run (default 50: smooth playback at 1×).
 
     Raises
     ------
@@ -155,6 +161,12 @@ def build_report(
     """
     if max_frames < 2 or max_points < 2:
         raise ConfigError("max_frames and max_points: must be at least 2")
+    if not frame_rate_hz > 0:
+        raise ConfigError(f"frame_rate_hz: must be > 0, not {frame_rate_hz}")
     content = report_content(run_dir, rig)
     out = Path(out_path) if out_path is not None else Path(run_dir) / REPORT_FILE
-    return write_text(out, render_html(content, max_frames=max_frames, max_points=max_points), parameter="out_path")
+    return write_text(
+        out,
+        render_html(content, max_frames=max_frames, max_points=max_points, frame_rate_hz=frame_rate_hz),
+        parameter="out_path",
+    )

@@ -1,15 +1,14 @@
-"""The report's interactive figures as plotly JSON: the rig in 3D over time, and the linked time series.
+"""The report's interactive time series as plotly JSON, and the stroke-use colour scale.
 
-:func:`rig_figure` draws a :class:`~motionbase.report.content.RigMotion`: the
-base, the platform and its six legs, one animation frame per shown sample,
-each leg coloured by the share of its stroke in use (:func:`use_colour`).
 :func:`series_figure` lays out a report's panels as subplots on a shared time
-axis with a time cursor in each.  Both return plain dicts (plotly's figure
+axis with a time cursor in each; it returns a plain dict (plotly's figure
 JSON), embedded in the page by :mod:`motionbase.report.render`; no plotly
-Python objects are built.
+Python objects are built.  The rig itself is no longer a plotly figure: the
+page draws the SCENE (:mod:`motionbase.report.scene`) on a canvas with
+``static/scene3d.js``.
 
-The 3D coordinates are the rig's base frame {B} (x forward, y right, z down),
-drawn with the y and z axes reversed so that up is up on screen.
+:func:`use_colour` is the stroke-use colour scale (green at neutral, red at a
+limit) shared by the tables' tinted cells and the renderers.
 """
 
 from __future__ import annotations
@@ -22,25 +21,27 @@ from typing import Any
 import numpy as np
 
 from motionbase.cueing import quality as cq
-from motionbase.platform.kinematics import inverse_kinematics
 from motionbase.platform.rig import StewartRig
-from motionbase.report.content import Panel, RigMotion
+from motionbase.report.content import Panel, Series
 
 __all__ = [
     "BEYOND_LIMIT_COLOUR",
-    "MAX_FRAMES",
     "MAX_POINTS",
+    "OFF_SCALE_FACTOR",
+    "PLOTLY_CONFIG",
     "USE_COLOURS",
-    "frame_samples",
-    "rig_figure",
+    "off_scale",
     "series_figure",
     "stroke_use",
     "use_colour",
 ]
 
-#: Default number of 3D animation frames and of points per time-series trace.
-MAX_FRAMES = 300
+#: Default number of points per time-series trace.
 MAX_POINTS = 6000
+
+#: A panel's constant line (a limit) is drawn only when it lies within this many times the data's range
+#: of the data; farther, it would squash the data into a flat line, so the title names it instead.
+OFF_SCALE_FACTOR = 5.0
 
 #: Stroke use (fraction of the travel available on that side of neutral) → colour,
 #: green at neutral through yellow to red at the limit; beyond the limit is dark red.
@@ -48,12 +49,7 @@ USE_COLOURS = ((0.0, (26, 152, 80)), (0.5, (254, 224, 139)), (0.8, (252, 141, 89
 BEYOND_LIMIT_COLOUR = (127, 0, 0)
 
 
-# ----------------------------------------------------------------------------- 3D view
-
-
-def frame_samples(n: int, max_frames: int = MAX_FRAMES) -> np.ndarray:
-    """Indices of the samples shown as animation frames: evenly spaced, first and last included."""
-    return np.unique(np.round(np.linspace(0, n - 1, min(n, max_frames))).astype(int))
+# ----------------------------------------------------------------------------- stroke use
 
 
 def stroke_use(rig: StewartRig, lengths: np.ndarray) -> np.ndarray:
@@ -85,213 +81,6 @@ def use_colour(use: float) -> str:
     return _rgb(USE_COLOURS[-1][1])
 
 
-def _r(a, digits: int = 6) -> list:
-    """Coordinates rounded to a micrometre for the embedded JSON."""
-    return np.round(np.asarray(a, dtype=float), digits).tolist()
-
-
-def _loop(points: np.ndarray) -> np.ndarray:
-    """The points with the first repeated at the end (a closed outline)."""
-    return np.vstack([points, points[:1]])
-
-
-def _ring(joints: np.ndarray) -> np.ndarray:
-    """Joint indices in order of azimuth about their centre, in their own frame's x-y plane."""
-    d = joints[:, :2] - joints[:, :2].mean(axis=0)
-    return np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")
-
-
-def _scene_layout(pts: np.ndarray) -> dict:
-    """The 3D view's layout: axes fitted round the points drawn (m, {B}), y and z reversed."""
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    span = float(np.max(hi - lo))
-    centre = (lo + hi) / 2
-    half = np.maximum((hi - lo) / 2 + 0.08 * span, 0.05 * span)
-    ranges = np.stack([centre - half, centre + half], axis=1)
-    aspect = half / half.max()
-    axis = dict(backgroundcolor="#f3f5f8", gridcolor="#d5dae1", zerolinecolor="#aab2bd", showspikes=False)
-    layout = {
-        "margin": {"l": 0, "r": 0, "t": 0, "b": 0},
-        "paper_bgcolor": "white",
-        "showlegend": True,
-        "legend": {"x": 0.01, "y": 0.99, "bgcolor": "rgba(255,255,255,0.75)", "font": {"size": 11}},
-        "scene": {
-            # y and z reversed: on screen {B} is turned 180° about x, so "down" is down
-            # and the drawing stays right-handed.
-            "xaxis": {**axis, "title": {"text": "x forward (m)"}, "range": ranges[0].tolist()},
-            "yaxis": {**axis, "title": {"text": "y right (m)"}, "range": ranges[1][::-1].tolist()},
-            "zaxis": {**axis, "title": {"text": "z down (m)"}, "range": ranges[2][::-1].tolist()},
-            "aspectmode": "manual",
-            "aspectratio": dict(zip("xyz", aspect.tolist(), strict=True)),
-            "camera": {
-                "up": {"x": 0, "y": 0, "z": 1},
-                "eye": {"x": 1.3, "y": -1.1, "z": 0.85},
-                "center": {"x": 0, "y": 0, "z": -0.08},
-            },
-            "dragmode": "turntable",
-        },
-        "uirevision": "rig",
-    }
-    return layout
-
-
-def rig_figure(motion: RigMotion, max_frames: int = MAX_FRAMES) -> dict:
-    """The 3D figure (plotly JSON) with one frame per shown sample.
-
-    Trace order: base plate, base outline, neutral platform, platform plate,
-    platform outline, forward axis, pilot's head, legs 1-6, actuator numbers,
-    stroke-use colour bar.  Frame ``k`` (named ``str(k)``) updates the moving
-    traces, listed in its ``traces``.  Coordinates are the base frame {B}
-    (x forward, y right, z down), m; the y and z axes are drawn reversed so that up is up.
-    """
-    rig = motion.rig
-    idx = frame_samples(len(motion.t), max_frames)
-    ik = inverse_kinematics(rig, motion.pose[idx])
-    joints = ik.position[:, None, :] + ik.arms  # (F, 6, 3) platform joints in {B}
-    base = rig.base_joints
-    use = stroke_use(rig, ik.lengths)
-    radius = float(np.max(np.linalg.norm(rig.platform_joints[:, :2], axis=1)))
-    forward = ik.position + 0.6 * radius * ik.rotation[:, :, 0]
-    head = ik.position + ik.rotation @ rig.reference_point
-    # Outlines and plates go round the joints by azimuth, whatever order the rig lists them in.
-    base_ring = _ring(rig.base_joints)
-    plat_ring = _ring(rig.platform_joints)
-    neutral = rig.neutral_position + rig.platform_joints
-    fan = {"i": [0] * 4, "j": [1, 2, 3, 4], "k": [2, 3, 4, 5]}
-
-    def xyz(p):
-        p = np.asarray(p)
-        return {"x": _r(p[..., 0]), "y": _r(p[..., 1]), "z": _r(p[..., 2])}
-
-    def moving(f):
-        legs = []
-        for j in range(6):
-            ends = np.array([base[j], joints[f, j]])
-            legs.append(
-                {
-                    "type": "scatter3d",
-                    **xyz(ends),
-                    "line": {"color": use_colour(use[f, j]), "width": 11},
-                    "hovertext": [f"actuator {j + 1}: {ik.lengths[f, j]:.3f} m, {100 * use[f, j]:.0f} % of stroke"] * 2,
-                }
-            )
-        return [
-            {"type": "mesh3d", **xyz(joints[f][plat_ring])},
-            {"type": "scatter3d", **xyz(_loop(joints[f][plat_ring]))},
-            {"type": "scatter3d", **xyz(np.array([ik.position[f], forward[f]]))},
-            {"type": "scatter3d", **xyz(head[f][None, :])},
-            *legs,
-        ]
-
-    first = moving(0)
-    static = {"hoverinfo": "skip", "showlegend": False}
-    data = [
-        {
-            "type": "mesh3d",
-            **xyz(base[base_ring]),
-            **fan,
-            "color": "#b8bec6",
-            "opacity": 0.55,
-            "flatshading": True,
-            "name": "base",
-            **static,
-        },
-        {
-            "type": "scatter3d",
-            **xyz(_loop(base[base_ring])),
-            "mode": "lines+markers",
-            "name": "base",
-            "line": {"color": "#5b6470", "width": 4},
-            "marker": {"size": 4, "color": "#5b6470"},
-            "showlegend": False,
-            "hovertext": [f"base joint {j + 1}" for j in _loop(base_ring[:, None])[:, 0]],
-            "hoverinfo": "text",
-        },
-        {
-            "type": "scatter3d",
-            **xyz(_loop(neutral[plat_ring])),
-            "mode": "lines",
-            "name": "platform at neutral",
-            "line": {"color": "#8a94a0", "width": 2, "dash": "dot"},
-            "hoverinfo": "skip",
-        },
-        {**first[0], **fan, "color": "#4a7fb5", "opacity": 0.6, "flatshading": True, "name": "platform", **static},
-        {
-            **first[1],
-            "mode": "lines+markers",
-            "name": "platform",
-            "line": {"color": "#1d4f85", "width": 5},
-            "marker": {"size": 4, "color": "#1d4f85"},
-            "hoverinfo": "skip",
-        },
-        {
-            **first[2],
-            "mode": "lines",
-            "name": "forward (platform x)",
-            "line": {"color": "#111111", "width": 6},
-            "hoverinfo": "skip",
-        },
-        {
-            **first[3],
-            "mode": "markers",
-            "name": "pilot's head",
-            "marker": {"size": 5, "color": "#e377c2", "symbol": "diamond"},
-            "hoverinfo": "name",
-        },
-        *(
-            {**leg, "mode": "lines", "name": f"actuator {j + 1}", "showlegend": False, "hoverinfo": "text"}
-            for j, leg in enumerate(first[4:])
-        ),
-        {
-            "type": "scatter3d",
-            **xyz(base * 1.12),
-            "mode": "text",
-            "text": [str(j + 1) for j in range(6)],
-            "textfont": {"size": 13, "color": "#222"},
-            "name": "actuator numbers",
-            **static,
-        },
-        {
-            "type": "scatter3d",
-            "x": [None],
-            "y": [None],
-            "z": [None],
-            "mode": "markers",
-            "name": "stroke use",
-            "marker": {
-                "color": [0],
-                "cmin": 0,
-                "cmax": 100,
-                "showscale": True,
-                "colorscale": [[u, _rgb(c)] for u, c in USE_COLOURS],
-                "colorbar": {
-                    "title": {"text": "stroke use (%)", "side": "right"},
-                    "len": 0.55,
-                    "thickness": 14,
-                    "x": 1.0,
-                    "y": 0.5,
-                },
-            },
-            **static,
-        },
-    ]
-    moving_traces = [3, 4, 5, 6, *range(7, 13)]
-    frames = [{"name": str(k), "data": moving(k), "traces": moving_traces} for k in range(len(idx))]
-
-    layout = _scene_layout(np.concatenate([base, joints.reshape(-1, 3), head, neutral]))
-    return {
-        "data": data,
-        "layout": layout,
-        "frames": frames,
-        "meta": {
-            "frame_samples": idx.tolist(),
-            "frame_times": _r(motion.t[idx]),
-            "moving_traces": moving_traces,
-            "leg_traces": list(range(7, 13)),
-        },
-    }
-
-
 # ----------------------------------------------------------------------------- time series
 
 
@@ -321,6 +110,87 @@ def _grid(panels: tuple[Panel, ...]) -> list[list[int]]:
     return rows
 
 
+#: The plotly.js configuration of the page's plots: nothing that can send the data off the machine
+#: (plotly.js 4 shows a "Share chart…" button, uploading to Plotly Cloud, unless told not to).
+PLOTLY_CONFIG = {
+    "responsive": True,
+    "displaylogo": False,
+    "scrollZoom": False,
+    "showSendToCloud": False,
+    "showEditInChartStudio": False,
+    "modeBarButtonsToRemove": ["sendDataToCloud", "sendChartToCloud", "editInChartStudio", "lasso2d", "select2d"],
+    "plotlyServerURL": "",
+}
+
+
+def _data_range(series: tuple[Series, ...], stride: int) -> tuple[float, float] | None:
+    """Finite min and max of a panel's series on the run's time base (not its own-time lines), or None."""
+    finite = [y[np.isfinite(y)] for y in (np.asarray(s.y[::stride], float) for s in series if s.t is None)]
+    finite = [y for y in finite if y.size]
+    if not finite:
+        return None
+    return float(min(y.min() for y in finite)), float(max(y.max() for y in finite))
+
+
+def off_scale(line: Series, data: tuple[float, float] | None, factor: float = OFF_SCALE_FACTOR) -> bool:
+    """Whether a constant line (own time base, e.g. a limit) lies too far from the data to share its axis.
+
+    Too far: more than ``factor`` times the data's range (or, for flat data, its
+    magnitude) beyond it, where fitting both would leave the data a flat line
+    (the actuator accelerations of a gentle run against their ±15 m/s² limit).
+    """
+    if line.t is None or data is None:
+        return False
+    lo, hi = data
+    span = hi - lo if hi > lo else max(abs(lo), abs(hi), 1e-12)
+    y = np.asarray(line.y, float)
+    distance = np.maximum(lo - y, y - hi)
+    return bool(np.all(distance > factor * span))
+
+
+def _off_scale_note(lines: list[Series], unit: str) -> str:
+    """The title's note for the lines not drawn: "limit ±15 m/s² off scale"."""
+    by_name: dict[str, list[float]] = {}
+    for s in lines:
+        by_name.setdefault(s.group or s.name, []).extend(float(v) for v in np.unique(np.asarray(s.y, float)))
+    parts = []
+    for name, values in by_name.items():
+        v = sorted(set(values))
+        text = f"±{v[1]:.3g}" if len(v) == 2 and math.isclose(v[0], -v[1]) else ", ".join(f"{x:.3g}" for x in v)
+        parts.append(f"{name} {text} {unit} off scale")
+    return "; ".join(parts)
+
+
+def _legend_lines(panel: Panel) -> int:
+    """Lines the panel's legend takes (an estimate: about 5 entries fit a wide panel's line, 3 a half one's)."""
+    if not panel.legend:
+        return 0
+    entries = len({s.group or s.name for s in panel.series}) + len(panel.shaded)
+    per_line = 5 if panel.wide else 3
+    return max(1, math.ceil(entries / per_line))
+
+
+def _title_html(panel: Panel, note: str = "") -> str:
+    """A panel's title: ``<b>title</b> (unit)``, its parenthesis and ``note`` smaller and grey.
+
+    A half-width panel without a legend has the legend's line free under its
+    title: the parenthesis, or what follows a " · " ("limit ±15, off scale"), and the note go there,
+    so that a long title does not run into its neighbour's.
+    """
+    title, aside = panel.title, ""
+    if " · " in title:
+        title, aside = title.split(" · ", 1)
+    elif " (" in title and title.endswith(")"):
+        title, aside = title.split(" (", 1)
+        aside = "(" + aside
+    extra = " · ".join(x for x in (aside, note) if x)
+    head = f"<b>{html.escape(title)}</b> ({html.escape(panel.unit)})"
+    if not extra:
+        return head
+    small = f'<span style="font-size:11px;color:#5f6b7a">{html.escape(extra)}</span>'
+    return head + ("<br>" if not panel.wide and not panel.legend else " ") + small
+
+
 def series_figure(
     t: np.ndarray, panels: tuple[Panel, ...], max_points: int = MAX_POINTS, row_height: int = 190
 ) -> dict:
@@ -332,14 +202,24 @@ def series_figure(
     lines (``meta["shaded_shapes"]`` of them); the first rectangle of each
     shading carries its legend entry, and a shading with no intervals gets a
     legend-only entry.
+
+    A constant line of a panel (a limit, :attr:`Series.t` set) that lies far
+    off the data's scale (:func:`off_scale`) is legend-only (the y axis fits
+    the data) and the panel's title says so ("limit ±15 m/s² off scale").
+    Hover is unified per subplot, titled with the time and its unit; the y
+    axes are fixed to the data (``report.js`` refits them to the time window
+    when the plots are zoomed in time).  ``config`` is :data:`PLOTLY_CONFIG`.
     """
     stride = max(1, math.ceil(len(t) / max_points))
     t_shown = t[::stride]
     dt = np.diff(t_shown)
     uniform = len(t_shown) > 2 and np.allclose(dt, dt[0], rtol=1e-6, atol=1e-9)
     rows = _grid(panels)
-    gap_px, top_px, bottom_px = 84, 56, 45  # room for a title line and a legend line above each panel
-    height = top_px + bottom_px + len(rows) * row_height + (len(rows) - 1) * gap_px
+    gap_px, top_px, bottom_px, line_px = 84, 56, 45, 17  # room for a title line and a legend line above each panel
+    # A legend of more lines gets more room above its row (it grows upwards from the panel's top).
+    extra = [line_px * max(0, max(_legend_lines(panels[i]) for i in row) - 1) for row in rows]
+    offsets = np.cumsum([0, *extra])
+    height = top_px + bottom_px + len(rows) * row_height + (len(rows) - 1) * gap_px + int(offsets[-1])
     data: list[dict] = []
     shapes: list[dict] = []  # the cursors, one per panel, first (report.js moves them)
     shaded: list[dict] = []
@@ -347,10 +227,12 @@ def series_figure(
     layout: dict[str, Any] = {}
     n_axis = 0
     for r, row in enumerate(rows):
-        y_top = 1 - (top_px + r * (row_height + gap_px)) / height
+        y_top = 1 - (top_px + r * (row_height + gap_px) + offsets[r + 1]) / height
         y_bottom = y_top - row_height / height
         for c, pi in enumerate(row):
             p = panels[pi]
+            data_range = _data_range(p.series, stride)
+            hidden = [s for s in p.series if off_scale(s, data_range)]
             n_axis += 1
             suffix = "" if n_axis == 1 else str(n_axis)
             x0, x1 = (0.0, 1.0) if len(row) == 1 and p.wide else ((0.0, 0.46) if c == 0 else (0.54, 1.0))
@@ -361,6 +243,8 @@ def series_figure(
                 "gridcolor": "#e6e9ee",
                 "zeroline": False,
                 "range": [float(t[0]), float(t[-1])],
+                "hoverformat": ".2f",
+                "unifiedhovertitle": {"text": "t = %{x:.2f} s"},
                 **({} if n_axis == 1 else {"matches": "x"}),
                 **({"title": {"text": "t (s)", "standoff": 4}} if r == len(rows) - 1 else {}),
             }
@@ -368,6 +252,7 @@ def series_figure(
                 "domain": [y_bottom, y_top],
                 "anchor": f"x{suffix}",
                 "title": {"text": p.unit},
+                "fixedrange": True,
                 "gridcolor": "#e6e9ee",
                 "zerolinecolor": "#c9ced6",
             }
@@ -379,22 +264,23 @@ def series_figure(
                 "y": y_top,
                 "yanchor": "bottom",
                 "bgcolor": "rgba(0,0,0,0)",
-                "font": {"size": 11},
+                "font": {"size": 10},
                 "itemwidth": 30,
                 "tracegroupgap": 0,
             }
             annotations.append(
                 {
-                    "text": f"<b>{html.escape(p.title)}</b> ({html.escape(p.unit)})",
+                    "text": _title_html(p, _off_scale_note(hidden, p.unit) if hidden else ""),
                     "x": x0,
                     "xref": "paper",
                     "xanchor": "left",
+                    "align": "left",
                     "y": y_top,
                     "yref": "paper",
                     "yanchor": "bottom",
                     "showarrow": False,
-                    "font": {"size": 13},
-                    "yshift": 24 if p.legend else 4,
+                    "font": {"size": 12},
+                    "yshift": 4 + 20 * _legend_lines(p) if p.legend else 4,
                 }
             )
             shapes.append(
@@ -426,6 +312,7 @@ def series_figure(
                     "legend": legend,
                     "legendgroup": group,
                     "showlegend": p.legend and group not in shown,
+                    **({"visible": "legendonly"} if any(s is h for h in hidden) else {}),
                     "hovertemplate": f"{html.escape(s.name)}: %{{y:.4g}} {html.escape(p.unit)}<extra></extra>",
                 }
                 shown.add(group)
@@ -478,12 +365,15 @@ def series_figure(
     layout.update(
         {
             "height": height,
-            "margin": {"l": 60, "r": 20, "t": 10, "b": 10},
+            # Fixed margins: the legends sit inside the figure, over their panels; left to push the margins
+            # they would shrink every panel by the width of the longest legend.
+            "margin": {"l": 56, "r": 12, "t": 10, "b": 10, "autoexpand": False},
             "template": None,
             "paper_bgcolor": "white",
             "plot_bgcolor": "white",
             "font": {"family": "system-ui, -apple-system, 'Segoe UI', Roboto, 'DejaVu Sans', sans-serif", "size": 12},
-            "hovermode": "x",
+            "hovermode": "x unified",
+            "dragmode": "zoom",
             "shapes": shapes + shaded,
             "annotations": annotations,
         }
@@ -491,5 +381,6 @@ def series_figure(
     return {
         "data": data,
         "layout": layout,
+        "config": PLOTLY_CONFIG,
         "meta": {"stride": stride, "cursor_shapes": n_cursors, "shaded_shapes": len(shaded)},
     }

@@ -1,53 +1,111 @@
 """HTML rendering: one self-contained page from a :class:`~motionbase.report.content.ReportContent`.
 
-:func:`render_html` writes a single document that opens offline: plotly.js,
-the page's style (``static/report.css``) and script (``static/report.js``,
-package data read with :mod:`importlib.resources`) and all data are
-embedded; images are data URIs; nothing is fetched.  The script links the 3D
-view and the time series: a cursor follows the animation, a click on any plot
-moves the animation to that time; it exposes ``window.motionbaseReport``
-(``ready``, ``seek``, ``play``, ...), which the browser tests drive.
+:func:`render_html` writes a single document that opens offline: the rig's
+SCENE (:func:`motionbase.report.scene.build_scene`, plain JSON), its canvas
+renderer (``static/scene3d.js``, ``static/attitude.js``), the page's style and
+script (``static/report.css``, ``static/report.js``, read with
+:func:`motionbase.report.assets.static_text`) and all data are embedded;
+images are data URIs; nothing is fetched.
+
+The rig and its controls work as soon as the page is parsed: the renderer is a
+few kB of Canvas 2D.  plotly.js (about 4.8 MB), needed only for the time
+series, is embedded gzip-compressed and base64-encoded in a ``<script
+type="application/octet-stream">`` element; ``report.js`` decompresses it
+(``DecompressionStream``, no network) and runs it after the first paint, with
+a loading indicator over the plots meanwhile.  A page with no time series
+carries no plotly.js at all.
+
+The script links the rig and the time series: a cursor follows the animation,
+a click on any plot moves the animation to that time; it exposes
+``window.motionbaseReport`` (``ready``, ``seek``, ``play``, ...), which the
+browser tests drive.
 """
 
 from __future__ import annotations
 
 import base64
+import gzip
 import html
 import json
 from functools import cache
-from importlib import resources
 
 from motionbase import __version__
-from motionbase.report.content import Cell, Picture, ReportContent, Table
-from motionbase.report.plotly_figures import MAX_FRAMES, MAX_POINTS, rig_figure, series_figure, use_colour
+from motionbase.report.assets import static_text
+from motionbase.report.content import Cell, Picture, ReportContent, RotaryMotion, Table
+from motionbase.report.plotly_figures import MAX_POINTS, series_figure, use_colour
+from motionbase.report.scene import build_scene
 
-__all__ = ["picture_html", "render_html", "static_text", "table_html"]
+__all__ = ["FRAME_RATE_HZ", "MAX_FRAMES", "picture_html", "plotly_payload", "render_html", "table_html"]
 
+#: The rig's animation: one frame per 1/FRAME_RATE_HZ s of run (the nearest sample), at most MAX_FRAMES.
+FRAME_RATE_HZ = 50.0
+MAX_FRAMES = 5000
 
-#: The 3D view's pane: the plot, play/pause, the time slider and the speed.
-_RIG_PANE = (
-    "\n"
-    '<div class="rig-pane">\n'
-    '  <div id="mb-rig" class="plot3d"></div>\n'
-    '  <div class="controls">\n'
-    '    <button id="mb-play" type="button" title="play / pause (space)">▶ play</button>\n'
-    '    <input id="mb-slider" type="range" min="0" max="0" step="1" value="0" aria-label="time">\n'
-    '    <span id="mb-time" class="time">t = 0 s</span>\n'
-    '    <select id="mb-speed" title="playback speed"><option value="0.25">¼×</option>'
-    '<option value="0.5">½×</option>\n'
-    '      <option value="1" selected>1×</option><option value="2">2×</option>'
-    '<option value="4">4×</option><option value="8">8×</option></select>\n'
-    "  </div>\n"
-    '  <p class="hint">Drag to turn the view, scroll to zoom. Legs are coloured by stroke use; '
-    "click any plot to jump to that time.</p>\n"
-    "</div>"
+_SPEEDS = (("0.25", "¼×"), ("0.5", "½×"), ("1", "1×"), ("2", "2×"), ("4", "4×"), ("8", "8×"))
+_CAMERAS = (
+    ("iso", "iso", "isometric view"),
+    ("front", "front", "from ahead, looking aft"),
+    ("side", "side", "from the right"),
+    ("top", "top", "from above, forward up"),
+    ("pilot", "pilot", "from the pilot's eye"),
 )
+_MAGNIFY = ("1", "2", "5", "10")
+
+
+def _rig_pane(attitude: bool, rotary: bool, plots: bool) -> str:
+    """The rig's pane: the canvas (and the attitude indicator), the playback bar, the view bar, the hint."""
+    speeds = "".join(f'<option value="{v}"{" selected" if v == "1" else ""}>{label}</option>' for v, label in _SPEEDS)
+    cameras = "".join(
+        f'<button type="button" data-camera="{name}" title="camera: {title}" class="{"on" if name == "iso" else ""}"'
+        f' aria-pressed="{"true" if name == "iso" else "false"}">{label}</button>'
+        for name, label, title in _CAMERAS
+    )
+    magnify = "".join(f'<option value="{m}">×{m}</option>' for m in _MAGNIFY)
+    indicator = (
+        '<figure class="attitude"><figcaption>aircraft attitude</figcaption>'
+        '<canvas id="mb-attitude" aria-label="aircraft attitude: horizon, heading, roll and pitch"></canvas></figure>'
+        if attitude
+        else ""
+    )
+    what = "rotary rig" if rotary else "rig"
+    colours = "" if rotary else "Legs coloured by stroke use; "
+    clicks = "click any plot to jump to that time; " if plots else ""
+    return f"""
+<div class="rig-pane">
+  <div class="stage{" with-attitude" if attitude else ""}">
+    <canvas id="mb-rig" class="rig" aria-label="the {what} in 3D"></canvas>{indicator}
+  </div>
+  <div class="controls playbar">
+    <button id="mb-back" type="button" class="step" title="step back one frame (← key)">◀▮</button>
+    <button id="mb-play" type="button" class="play" title="play / pause (space)">▶ play</button>
+    <button id="mb-forward" type="button" class="step" title="step forward one frame (→ key)">▮▶</button>
+    <button id="mb-loop" type="button" class="toggle" title="loop: start again at the end"
+      aria-pressed="false">⟲ loop</button>
+    <input id="mb-slider" type="range" min="0" max="0" step="1" value="0" aria-label="time">
+    <span id="mb-time" class="time">t = 0.00 s</span>
+  </div>
+  <div class="controls viewbar">
+    <label>speed <select id="mb-speed" title="playback speed">{speeds}</select></label>
+    <span class="cameras" role="group" aria-label="camera">{cameras}</span>
+    <label title="magnify the motion about neutral (the rig drawn ×m its true displacement)">magnify
+      <select id="mb-magnify">{magnify}</select></label>
+    <span id="mb-segment" class="segment"></span>
+  </div>
+  <p class="hint">Drag to turn, wheel to zoom, double-click to reset. {colours}{clicks}space plays, ←/→ step.</p>
+</div>"""
 
 
 @cache
-def static_text(name: str) -> str:
-    """A file of the package data ``motionbase/report/static/`` (the page's CSS and JS), as text."""
-    return resources.files("motionbase.report").joinpath("static", name).read_text(encoding="utf-8")
+def plotly_payload() -> str:
+    """plotly.js, gzip-compressed (deterministic: no timestamp) and base64-encoded, for the page to unpack."""
+    from plotly.offline import get_plotlyjs
+
+    return base64.b64encode(gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0)).decode("ascii")
+
+
+def _script(text: str) -> str:
+    """An inline script element of ``text`` (a package file; nothing in it may close the element)."""
+    return "<script>\n" + text.replace("</script", "<\\/script") + "</script>\n"
 
 
 def _json_for_script(obj: object) -> str:
@@ -103,31 +161,52 @@ def picture_html(picture: Picture) -> str:
     )
 
 
-def _plotly_js() -> str:
-    from plotly.offline import get_plotlyjs
-
-    return get_plotlyjs()
-
-
-def render_html(content: ReportContent, max_frames: int = MAX_FRAMES, max_points: int = MAX_POINTS) -> str:
-    """The whole report as one HTML document (plotly.js, data and script embedded)."""
-    series = series_figure(content.t, content.panels, max_points) if content.panels else None
-    rig = rig_figure(content.motion, max_frames) if content.motion is not None else None
-    cards = "".join(
+def _cards_html(content: ReportContent) -> str:
+    return "".join(
         f'<div class="card {cls}"><div class="label">{html.escape(label)}</div>'
         f'<div class="value">{html.escape(value)}</div></div>'
         for label, value, cls in content.headline
     )
-    viewer_rig = ""
-    if rig is not None:
-        viewer_rig = _RIG_PANE
+
+
+def render_html(
+    content: ReportContent,
+    max_frames: int = MAX_FRAMES,
+    max_points: int = MAX_POINTS,
+    frame_rate_hz: float = FRAME_RATE_HZ,
+) -> str:
+    """The whole report as one HTML document (scene, renderer, data and, when there are plots, plotly.js).
+
+    Parameters
+    ----------
+    content : what to show.
+    max_frames : at most this many frames of the rig's animation.
+    max_points : at most this many points per time-series trace.
+    frame_rate_hz : frames per second of run (each the nearest sample).
+    """
+    series = series_figure(content.t, content.panels, max_points) if content.panels else None
+    scene = (
+        build_scene(content.motion, content.attitude, frame_rate_hz=frame_rate_hz, max_frames=max_frames)
+        if content.motion is not None
+        else None
+    )
     results = "".join(table_html(t) for t in content.tables)
     config = "".join(table_html(t) for t in content.config)
     motion = ""
-    if rig is not None or series is not None:
-        series_pane = '<div class="series-pane"><div id="mb-series"></div></div>' if series is not None else ""
+    if scene is not None or series is not None:
+        rig_pane = (
+            _rig_pane("attitude" in scene["frames"], isinstance(content.motion, RotaryMotion), series is not None)
+            if scene is not None
+            else ""
+        )
+        series_pane = (
+            '<div class="series-pane"><div id="mb-plots-loading" class="loading" role="status">'
+            '<span class="spinner"></span>loading the plots…</div><div id="mb-series"></div></div>'
+            if series is not None
+            else ""
+        )
         motion = f"""<h2>Motion</h2>
-<div class="viewer{"" if rig else " no-rig"}">{viewer_rig}
+<div class="viewer{"" if scene is not None else " no-rig"}{"" if series is not None else " no-plots"}">{rig_pane}
 {series_pane}
 </div>"""
     figures = ""
@@ -135,7 +214,19 @@ def render_html(content: ReportContent, max_frames: int = MAX_FRAMES, max_points
         figures = (
             '<h2>Figures</h2>\n<div class="figures">' + "".join(picture_html(p) for p in content.figures) + "</div>"
         )
-    doc = f"""<!DOCTYPE html>
+    # The rig's data and scripts first: it is drawn while the browser still parses the plots' (larger) part.
+    scripts = ""
+    if scene is not None:
+        scripts += f'<script type="application/json" id="mb-scene">{_json_for_script(scene)}</script>\n'
+        scripts += _script(static_text("scene3d.js"))
+        if "attitude" in scene["frames"]:
+            scripts += _script(static_text("attitude.js"))
+    if scene is not None or series is not None:
+        scripts += _script(static_text("report.js"))
+    if series is not None:
+        scripts += f'<script type="application/json" id="mb-series-figure">{_json_for_script(series)}</script>\n'
+        scripts += f'<script type="application/octet-stream" id="mb-plotly-gz">{plotly_payload()}</script>\n'
+    return f"""<!DOCTYPE html>
 <html lang="en">
 <head>
 <meta charset="utf-8">
@@ -144,12 +235,11 @@ def render_html(content: ReportContent, max_frames: int = MAX_FRAMES, max_points
 <title>{html.escape(content.title)}</title>
 <style>
 {static_text("report.css")}</style>
-<script>{_plotly_js()}</script>
 </head>
 <body>
 <header><h1>{html.escape(content.title)}</h1><div class="sub">{html.escape(content.source_dir)}</div></header>
 <main>
-<div class="cards">{cards}</div>
+<div class="cards">{_cards_html(content)}</div>
 {motion}
 <h2>Results</h2>
 <div class="tables">{results}</div>
@@ -158,11 +248,6 @@ def render_html(content: ReportContent, max_frames: int = MAX_FRAMES, max_points
 <div class="tables">{config}</div>
 <footer>motionbase {html.escape(__version__)} · self-contained report: opens offline, no network access.</footer>
 </main>
-<script type="application/json" id="mb-rig-figure">{_json_for_script(rig)}</script>
-<script type="application/json" id="mb-series-figure">{_json_for_script(series)}</script>
-<script>
-{static_text("report.js")}</script>
-</body>
+{scripts}</body>
 </html>
 """
-    return doc

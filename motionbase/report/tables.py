@@ -37,6 +37,7 @@ __all__ = [
     "ACTUATOR_COLOURS",
     "AXIS_COLOURS",
     "LIMIT_COLOUR",
+    "OFF_SCALE_USE",
     "POSE_NAMES",
     "RIG_MATCH_TOLERANCE_M",
     "SIMULATOR_COLOUR",
@@ -45,8 +46,10 @@ __all__ = [
     "check_rig_matches",
     "columns",
     "csv_table",
+    "field_rows",
     "flatten",
     "kv_table",
+    "limit_text",
     "md_note",
     "need",
     "num",
@@ -79,6 +82,12 @@ POSE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 #: :func:`check_rig_matches` accepts: far above the rounding of lengths written to CSV or Parquet and the forward
 #: kinematics' 1e-10 m, far below the millimetres by which the lengths of two rigs' poses differ.
 RIG_MATCH_TOLERANCE_M = 1e-4
+
+#: Largest use of a symmetric limit (peak |value| over the limit) at which :func:`actuator_panel` leaves the
+#: limit lines out when asked to (``off_scale=True``): the plot's autoscale would fit the lines and flatten data
+#: this far inside them to a line at 0 (a demo's 0.2 m/s² accelerations against a ±15 m/s² limit); the title
+#: gives the limit instead.
+OFF_SCALE_USE = 0.2
 
 
 # ----------------------------------------------------------------------------- reading a run
@@ -258,6 +267,70 @@ def _value_text(v: object) -> str:
     return short(v)
 
 
+#: Unit of a summary field, by the suffix of its key (longest first): ``run_time_s`` is in s.
+_UNIT_SUFFIXES = (
+    ("_mm_s", "mm/s"),
+    ("_m_s", "m/s"),
+    ("_deg_s", "deg/s"),
+    ("_pct", "%"),
+    ("_hz", "Hz"),
+    ("_ms", "ms"),
+    ("_us", "µs"),
+    ("_mm", "mm"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_s", "s"),
+    ("_m", "m"),
+)
+
+
+def _label_and_unit(key: str) -> tuple[str, str]:
+    """``"run_time_s"`` → ``("run time", "s")``; a key without a known unit suffix keeps its words."""
+    for suffix, unit in _UNIT_SUFFIXES:
+        if key.endswith(suffix) and len(key) > len(suffix):
+            return key[: -len(suffix)].replace("_", " "), unit
+    return key.replace("_", " "), ""
+
+
+def _field_text(v: object, unit: str) -> str:
+    """One summary value with its unit: numbers to 4 significant digits, lists comma-separated, yes/no."""
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (int, float)):
+        return f"{v:.4g} {unit}".strip() if isinstance(v, float) else f"{v} {unit}".strip()
+    if isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        return (", ".join(f"{x:.4g}" for x in v) + f" {unit}").strip()
+    return short(v)
+
+
+def field_rows(key: str, value: object, label: str | None = None, unit: str = "") -> list[tuple[str, str]]:
+    """A summary field as key-value rows a reader can take in: human label, value with its unit.
+
+    The unit comes from the key's suffix (``_s``, ``_hz``, ``_pct``, …) or,
+    for the entries of a nested table, from the table's key; a nested table
+    gives one row per entry, labelled ``"table: entry"``, never raw JSON.
+
+    Examples
+    --------
+    >>> field_rows("run_time_s", {"flight model": 1.2345, "total": 5.0})
+    [('run time: flight model', '1.234 s'), ('run time: total', '5 s')]
+    >>> field_rows("demo", True), field_rows("rate_hz", 250)
+    ([('demo', 'yes')], [('rate', '250 Hz')])
+    """
+    own_label, own_unit = _label_and_unit(key)
+    if label is not None:
+        own_label = f"{label}: {own_label}"
+    own_unit = own_unit or unit
+    if isinstance(value, dict) and value:
+        rows: list[tuple[str, str]] = []
+        for k, v in value.items():
+            rows += field_rows(str(k), v, own_label, own_unit)
+        return rows
+    return [(own_label, _field_text(value, own_unit))]
+
+
 def verdict(ok: bool | None, yes: str = "holds", no: str = "fails") -> Cell:
     """A check as a tinted cell: green ``yes``, red ``no``; None: not checked."""
     if ok is None:
@@ -343,6 +416,23 @@ def rig_table(rig: StewartRig) -> Table:
 # ----------------------------------------------------------------------------- panels
 
 
+def limit_text(lower: float | np.ndarray, upper: float | np.ndarray, unit: str = "") -> str:
+    """Limits as a short text: ``±15 m/s²``, ``±12–15 m/s²`` (per actuator), else ``0.9 … 1.5 m``.
+
+    Examples
+    --------
+    >>> limit_text(-15.0, 15.0, "m/s²"), limit_text([-1, -2], [1, 2], "m/s"), limit_text(0.9, 1.5, "m")
+    ('±15 m/s²', '±1–2 m/s', '0.9 … 1.5 m')
+    """
+    lower, upper = np.atleast_1d(np.asarray(lower, dtype=float)), np.atleast_1d(np.asarray(upper, dtype=float))
+    if np.allclose(-lower, upper, rtol=1e-12, atol=0.0):
+        lo, hi = float(np.min(upper)), float(np.max(upper))
+        text = f"±{lo:.3g}" if lo == hi else f"±{lo:.3g}–{hi:.3g}"
+    else:
+        text = f"{float(np.max(lower)):.3g} … {float(np.min(upper)):.3g}"
+    return f"{text} {unit}".rstrip()
+
+
 def actuator_panel(
     title: str,
     unit: str,
@@ -352,12 +442,22 @@ def actuator_panel(
     upper: float | np.ndarray,
     wide: bool = False,
     legend: bool = True,
+    off_scale: bool = False,
 ) -> Panel:
-    """Six actuator traces with their lower and upper limits (one pair when all actuators share them)."""
+    """Six actuator traces with their lower and upper limits (one pair when all actuators share them).
+
+    With ``off_scale``, limits on both sides of 0 whose peak use (peak |value| over the nearer limit, per
+    actuator) stays below :data:`OFF_SCALE_USE` are not drawn but named in the title, in the panel's unit
+    (``"actuator accelerations · limit ±15, off scale"``), so that the plot's scale fits the data.
+    """
     series = [
         Series(f"actuator {j + 1}", values[:, j], ACTUATOR_COLOURS[j], group=f"actuator {j + 1}") for j in range(6)
     ]
     lower, upper = np.broadcast_to(lower, (6,)), np.broadcast_to(upper, (6,))
+    if off_scale and _peak_use(values, lower, upper) < OFF_SCALE_USE:
+        # The limit in the panel's unit, which the page prints after the title: half-width titles must stay short.
+        limit = limit_text(lower, upper, "")
+        return Panel(f"{title} · limit {limit}, off scale", unit, tuple(series), wide, legend)
     if np.ptp(lower) == 0 and np.ptp(upper) == 0:
         for bound in (lower[0], upper[0]):
             series.append(Series("limit", np.array([bound, bound]), LIMIT_COLOUR, "dash", "limit", t_ends))
@@ -368,6 +468,16 @@ def actuator_panel(
                     Series(f"limit {j + 1}", np.array([bound, bound]), ACTUATOR_COLOURS[j], "dash", "limit", t_ends)
                 )
     return Panel(title, unit, tuple(series), wide, legend)
+
+
+def _peak_use(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """Largest peak |value| over the nearer of limits on both sides of 0 (inf when a limit is not beyond 0)."""
+    bound = np.minimum(-lower, upper)
+    if values.size == 0:
+        return 0.0
+    if np.any(bound <= 0):
+        return math.inf
+    return float(np.max(np.max(np.abs(values), axis=0) / bound))
 
 
 def pose_panels(pose: np.ndarray, what: str = "platform") -> list[Panel]:

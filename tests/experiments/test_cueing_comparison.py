@@ -192,6 +192,11 @@ def test_short_comparison_writes_table_summary_figures_and_report(tmp_path):
     assert titles == [f"{s} · perceived {a}" for s in scenarios for a in ("fx", "fy", "fz", "p", "q", "r")]
     assert [series.name for series in content.panels[0].series] == ["aircraft", *names]
     assert all(len(series.y) == len(content.t) for panel in content.panels for series in panel.series)
+    # A classical washout's parameters in engineering form (paper 000's translational filter: ω_n 3.1, ζ 1.4).
+    config = {t.title: t for t in content.config}
+    rows = {r[0]: r[1:] for r in config["Washout filters (paper-000)"].rows}
+    assert rows["translational x (high-pass of f_x)"] == ("high-pass", "3", "3.1", "1.4", "0.2")
+    assert config["Washout filter coefficients (paper-000)"].collapsed
 
 
 # ----------------------------------------------------------------------------- the command line (slow)

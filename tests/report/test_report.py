@@ -3,20 +3,24 @@
 import json
 import re
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
 from browser import Browser, find_chromium
-from report_support import artifacts_dir, assert_self_contained, decode, embedded, leg_traces, manoeuvre, xyz
+from report_support import artifacts_dir, assert_self_contained, decode, embedded, manoeuvre, plotly_in
 
 from motionbase.cueing import quality as cq
 from motionbase.cueing.pipeline import run_cue, write_cue_run
 from motionbase.cueing.washout import load_washout
-from motionbase.errors import DataError
+from motionbase.errors import ConfigError, DataError
 from motionbase.platform.kinematics import pose_to_transform
-from motionbase.report.build import build_report, run_kind
-from motionbase.report.plotly_figures import use_colour
+from motionbase.report.build import build_report, report_content, run_kind
+from motionbase.report.content import Panel, Series
+from motionbase.report.plotly_figures import PLOTLY_CONFIG, off_scale, series_figure, use_colour
+from motionbase.report.render import render_html
+from motionbase.report.scene import build_scene, decode_typed
 
 POSE = [f"platform_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")]
 LENGTHS = [f"length_{j}" for j in range(1, 7)]
@@ -57,48 +61,115 @@ def test_report_is_self_contained(report):
     assert_self_contained(report[1])
 
 
+def _scene(text):
+    scene = embedded(text, "mb-scene")
+    frames = {k: decode_typed(v) for k, v in scene["frames"].items()}
+    return scene, frames
+
+
+def _nearest(t, times):
+    return np.abs(np.asarray(t)[None, :] - np.asarray(times)[:, None]).argmin(axis=1)
+
+
+def test_the_page_draws_the_scene_of_the_run(run_dir, report):
+    """The embedded SCENE is build_scene of the run's content, at 50 frames per second of run."""
+    _, text = report
+    content = report_content(run_dir)
+    assert embedded(text, "mb-scene") == json.loads(json.dumps(build_scene(content.motion, content.attitude)))
+    assert "MotionbaseScene.create" in text and plotly_in(text)
+    # The controls the page promises, and a hint that says what the mouse does.
+    for element in ("mb-play", "mb-back", "mb-forward", "mb-loop", "mb-slider", "mb-time", "mb-speed", "mb-magnify"):
+        assert f'id="{element}"' in text
+    assert re.findall(r'data-camera="(\w+)"', text) == ["iso", "front", "side", "top", "pilot"]
+    assert "Drag to turn, wheel to zoom, double-click to reset" in text and "scroll to zoom" not in text
+    assert 'title="step back one frame (← key)"' in text and 'title="step forward one frame (→ key)"' in text
+
+
+def test_plots_cannot_send_the_data_away():
+    """The plotly config has no Share / Chart Studio button and no server URL; hover shows the time in s."""
+    t = np.linspace(0.0, 2.0, 201)
+    fig = series_figure(t, (Panel("a", "m", (Series("one", np.sin(t)),)), Panel("b", "m", (Series("two", t),))))
+    assert fig["config"] == PLOTLY_CONFIG
+    assert PLOTLY_CONFIG["showSendToCloud"] is False and PLOTLY_CONFIG["plotlyServerURL"] == ""
+    assert {"sendChartToCloud", "sendDataToCloud", "editInChartStudio"} <= set(PLOTLY_CONFIG["modeBarButtonsToRemove"])
+    assert fig["layout"]["hovermode"] == "x unified"
+    for axis in ("xaxis", "xaxis2"):
+        assert fig["layout"][axis]["unifiedhovertitle"]["text"] == "t = %{x:.2f} s"
+        assert fig["layout"][axis]["hoverformat"] == ".2f"
+
+
+def test_a_limit_far_off_the_data_is_named_not_drawn():
+    """A ±15 m/s² limit beside 0.2 m/s² of data would flatten the data: legend-only, and the title says so."""
+    t = np.linspace(0.0, 10.0, 1001)
+    ends = np.array([0.0, 10.0])
+
+    def panel(amplitude):
+        limits = tuple(Series("limit", np.array([v, v]), dash="dash", group="limit", t=ends) for v in (-15.0, 15.0))
+        return Panel("actuator accelerations", "m/s²", (Series("actuator 1", amplitude * np.sin(t)), *limits))
+
+    gentle, hard = series_figure(t, (panel(0.2),)), series_figure(t, (panel(9.0),))
+    assert [tr.get("visible", True) for tr in gentle["data"]] == [True, "legendonly", "legendonly"]
+    assert "limit ±15 m/s² off scale" in gentle["layout"]["annotations"][0]["text"]
+    assert [tr.get("visible", True) for tr in hard["data"]] == [True, True, True]
+    assert "off scale" not in hard["layout"]["annotations"][0]["text"]
+    assert off_scale(panel(0.2).series[1], (-0.2, 0.2)) and not off_scale(panel(0.2).series[1], (-3.0, 3.0))
+    assert not off_scale(panel(0.2).series[0], (-0.2, 0.2)), "a series on the run's time base is always drawn"
+
+
+def test_pages_without_plots_carry_no_plotly(run_dir):
+    """The rig alone needs no plotly.js; a page of tables alone no script at all."""
+    content = report_content(run_dir)
+    rig_only = render_html(replace(content, panels=()))
+    assert not plotly_in(rig_only) and 'id="mb-series-figure"' not in rig_only and 'id="mb-scene"' in rig_only
+    assert_self_contained(rig_only)
+    tables_only = render_html(replace(content, panels=(), motion=None, attitude=None))
+    assert "<script" not in tables_only and "<h2>Motion</h2>" not in tables_only
+    with pytest.raises(ConfigError, match="frame_rate_hz"):
+        build_report(run_dir, run_dir / "x.html", frame_rate_hz=0.0)
+
+
 def test_frames_are_the_kinematics_of_the_samples(report, table, electric):
     _, text = report
-    fig = embedded(text, "mb-rig-figure")
-    frames = fig["frames"]
-    samples = fig["meta"]["frame_samples"]
-    n = len(table)
-    assert len(frames) == min(n, 300) == len(samples)
-    assert samples[0] == 0 and samples[-1] == n - 1
-    np.testing.assert_allclose(fig["meta"]["frame_times"], table["t"].to_numpy()[samples], atol=1e-6)
-    legs = leg_traces(fig)
+    scene, frames = _scene(text)
+    t = table["t"].to_numpy()
+    times = frames["t"]
+    assert len(times) == round((t[-1] - t[0]) * 50) + 1 == 601  # 12 s at 50 frames per s, both ends
+    np.testing.assert_allclose(np.diff(times), 0.02, atol=1e-9)
+    samples = _nearest(t, times)
     pose = table[POSE].to_numpy()
     lengths = table[LENGTHS].to_numpy()
-    for k in (0, len(frames) // 3, len(frames) - 1):
-        frame = frames[k]
-        drawn = {trace: data for trace, data in zip(frame["traces"], frame["data"])}
-        r, R = pose_to_transform(electric, pose[samples[k]])
-        for j, trace in enumerate(legs):
-            ends = xyz(drawn[trace])
+    assert [link["from"][0] for link in scene["links"]] == [0] * 6 and [link["to"][0] for link in scene["links"]] == [
+        1
+    ] * 6
+    for k in (0, len(times) // 3, len(times) - 1):
+        R, p = frames["poses"][k, 0, :9].reshape(3, 3), frames["poses"][k, 0, 9:]
+        r_ref, R_ref = pose_to_transform(electric, pose[samples[k]])
+        np.testing.assert_allclose(R, R_ref, atol=2e-6)
+        np.testing.assert_allclose(p, r_ref, atol=2e-6)
+        for j, link in enumerate(scene["links"]):
             # Leg j runs from base joint d_j to platform joint r + R s_j (paper 002 eq. 6) ...
-            np.testing.assert_allclose(ends[0], electric.base_joints[j], atol=1e-6)
-            np.testing.assert_allclose(ends[1], r + R @ electric.platform_joints[j], atol=1e-6)
+            a = np.asarray(link["from"][1])
+            b = R @ np.asarray(link["to"][1]) + p
+            np.testing.assert_allclose(a, electric.base_joints[j], atol=1e-6)
+            np.testing.assert_allclose(link["to"][1], electric.platform_joints[j], atol=1e-6)
             # ... and is as long as the run's actuator.
-            assert np.linalg.norm(ends[1] - ends[0]) == pytest.approx(lengths[samples[k], j], abs=2e-6)
-    # The static traces show the same first frame.
-    for j, trace in enumerate(legs):
-        np.testing.assert_allclose(
-            xyz(fig["data"][trace]), xyz({t: d for t, d in zip(frames[0]["traces"], frames[0]["data"])}[trace])
-        )
+            assert np.linalg.norm(b - a) == pytest.approx(lengths[samples[k], j], abs=5e-6)
+        np.testing.assert_allclose(frames["value"][k], lengths[samples[k]], atol=2e-6)
 
 
 def test_legs_are_coloured_by_stroke_use(report, table, electric):
+    """The frames' stroke use is the summary's definition (cueing.quality.stroke_use) at each shown sample."""
     _, text = report
-    fig = embedded(text, "mb-rig-figure")
+    _, frames = _scene(text)
+    samples = _nearest(table["t"].to_numpy(), frames["t"])
     lengths = table[LENGTHS].to_numpy()
     lim = electric.limits
-    for k in (0, 100, 250):
-        sample = fig["meta"]["frame_samples"][k]
-        drawn = dict(zip(fig["frames"][k]["traces"], fig["frames"][k]["data"]))
-        use = np.array(cq.stroke_use(lengths[[sample]], lim.min_length, lim.max_length, electric.neutral_lengths)) / 100
-        assert [drawn[t]["line"]["color"] for t in leg_traces(fig)] == [use_colour(u) for u in use]
-    # The run starts at rest: every leg at neutral, green.
-    assert {d["line"]["color"] for d in fig["frames"][0]["data"][-6:]} == {use_colour(0.0)}
+    for k in (0, 100, 250, 600):
+        use = np.array(cq.stroke_use(lengths[[samples[k]]], lim.min_length, lim.max_length, electric.neutral_lengths))
+        np.testing.assert_allclose(frames["use"][k], use / 100, atol=1e-5)
+    # The run starts at rest: every leg at neutral.
+    np.testing.assert_allclose(frames["use"][0], 0.0, atol=1e-3)
+    assert frames["use"].max() > 0.2
 
 
 def test_colour_scale():
@@ -153,7 +224,7 @@ def test_tables(report, run_dir):
     assert f"<td>{fx['perceived']['correlation']:.2f}</td>" in quality
     # Configuration: the rig and the washout with their parameters.
     assert "<td>electric-6dof</td>" in text and "<td>paper-000</td>" in text
-    assert "translational.x.num" in text
+    assert "<h3>Washout filters (paper-000)</h3>" in text or "translational.x.num" in text
 
 
 def test_violations_are_listed(electric, tmp_path):
@@ -163,15 +234,14 @@ def test_violations_are_listed(electric, tmp_path):
     text = build_report(run_dir).read_text()
     rows = re.search(r"<h3>Limit violations</h3>(.*?)</section>", text, re.S).group(1)
     assert rows.count("<tr>") == 1 + len(summary["violations"])
-    fig = embedded(text, "mb-rig-figure")
-    colours = {d["line"]["color"] for f in fig["frames"] for d in f["data"] if "line" in d}
-    assert use_colour(1.5) in colours, "a leg beyond its stroke is drawn dark red"
+    _, frames = _scene(text)
+    assert frames["use"].max() > 1.0, "a leg beyond its stroke is in the frames (drawn dark red)"
 
 
 def test_csv_run_gives_the_same_animation(electric, tmp_path, report):
     csv_dir = _write_run(electric, tmp_path, fmt="csv")
-    a = embedded(report[1], "mb-rig-figure")["frames"]
-    b = embedded(build_report(csv_dir).read_text(), "mb-rig-figure")["frames"]
+    a = embedded(report[1], "mb-scene")["frames"]
+    b = embedded(build_report(csv_dir).read_text(), "mb-scene")["frames"]
     assert a == b
 
 
@@ -192,8 +262,10 @@ def test_tracking_errors_shown_when_present(run_dir, tmp_path):
 
 def test_downsampling(run_dir, tmp_path):
     text = build_report(run_dir, tmp_path / "small.html", max_frames=40, max_points=100).read_text()
-    rig = embedded(text, "mb-rig-figure")
-    assert len(rig["frames"]) == 40 and rig["meta"]["frame_samples"][-1] == 600
+    _, frames = _scene(text)
+    assert len(frames["t"]) == 40 and frames["t"][0] == 0.0 and frames["t"][-1] == pytest.approx(12.0)
+    _, frames = _scene(build_report(run_dir, tmp_path / "slow.html", frame_rate_hz=10.0).read_text())
+    assert len(frames["t"]) == 121
     series = embedded(text, "mb-series-figure")
     sim = next(tr for tr in series["data"] if tr["name"] == "simulator")
     assert len(decode(sim["y"])) <= 100
@@ -221,55 +293,60 @@ def test_bad_run_directories(run_dir, tmp_path):
 # ----------------------------------------------------------------------------- a real browser
 
 
+#: Pixels of the rig canvas within 6 of each given CSS colour (counted in the page).
+CANVAS_COLOURS = """((colours) => {
+  const c = document.getElementById('mb-rig'), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  const want = colours.map((s) => s.match(/\\d+/g).map(Number));
+  const n = want.map(() => 0);
+  for (let i = 0; i < d.length; i += 4) {
+    for (let j = 0; j < want.length; j++) {
+      const w = want[j];
+      if (Math.abs(d[i] - w[0]) <= 6 && Math.abs(d[i + 1] - w[1]) <= 6 && Math.abs(d[i + 2] - w[2]) <= 6) n[j]++;
+    }
+  }
+  return n;
+})"""
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(find_chromium() is None, reason="no chromium binary on PATH (apt-get install chromium)")
 def test_report_in_headless_chromium(report, tmp_path):
+    """The slider, a click on the slider and on a plot, play and pause move the rig, the time and the cursors."""
     path, text = report
-    fig = embedded(text, "mb-rig-figure")
-    leg = leg_traces(fig)[1]
+    _, frames = _scene(text)
+    times = frames["t"]
+    api = "window.motionbaseReport"
     with Browser.launch() as browser:
         page = browser.open(path.resolve().as_uri())
-        page.wait_for("!!(window.motionbaseReport && window.motionbaseReport.ready)")
-        page.evaluate("window.motionbaseReport.ready.then(() => true)", timeout=20)
-        api = "window.motionbaseReport"
-        rig = "document.getElementById('mb-rig')"
-        assert page.evaluate(f"{api}.frameCount") == len(fig["frames"])
-        assert page.evaluate(f"{rig}._transitionData._frames.length") == len(fig["frames"])
-
-        def drawn_leg():
-            return np.array(page.evaluate(f"['x', 'y', 'z'].map(a => Array.from({rig}.data[{leg}][a]))")).T
-
-        def frame_leg(k):
-            return xyz(dict(zip(fig["frames"][k]["traces"], fig["frames"][k]["data"]))[leg])
-
-        np.testing.assert_allclose(drawn_leg(), frame_leg(0))
+        page.evaluate(f"{api}.ready", timeout=30)
+        assert page.evaluate(f"{api}.frameCount") == len(times)
+        assert page.evaluate(f"{api}.view.frame") == 0
         # Move the slider as a script in the page would: set it and fire its input event.
-        k = 2 * len(fig["frames"]) // 3
+        k = 2 * len(times) // 3
         page.evaluate(
             f"(() => {{ const s = document.getElementById('mb-slider'); s.value = '{k}';"
             f" s.dispatchEvent(new Event('input')); return {api}.idle(); }})()"
         )
-        assert page.evaluate(f"{api}.index()") == k
-        assert not np.allclose(drawn_leg(), frame_leg(0)), "the leg must move"
-        np.testing.assert_allclose(drawn_leg(), frame_leg(k))
+        assert page.evaluate(f"[{api}.index(), {api}.view.frame]") == [k, k]
         series = embedded(text, "mb-series-figure")["meta"]
         shapes = page.evaluate("document.getElementById('mb-series').layout.shapes.map(s => s.x0)")
         cursor = shapes[: series["cursor_shapes"]]  # the cursors come first, the false-cue shading after
         assert len(shapes) == series["cursor_shapes"] + series["shaded_shapes"]
-        assert cursor == pytest.approx([fig["meta"]["frame_times"][k]] * len(cursor))
-        assert page.evaluate("document.getElementById('mb-time').textContent").startswith(
-            f"t = {fig['meta']['frame_times'][k]:.2f} s"
-        )
+        assert cursor == pytest.approx([times[k]] * len(cursor))
+        assert page.evaluate("document.getElementById('mb-time').textContent") == f"t = {times[k]:.2f} s / 12.0 s"
+        # The legs are drawn in their stroke-use colours.
+        colours = page.evaluate(f"Array.from({list(map(float, frames['use'][k]))}, MotionbaseScene.useColour)")
+        counts = page.evaluate(f"{CANVAS_COLOURS}({json.dumps(sorted(set(colours)))})")
+        assert sum(counts) > 300, f"only {counts} pixels of leg colour on the canvas"
         # A real mouse click a quarter of the way along the slider.
         box = page.evaluate(
             "(() => { const r = document.getElementById('mb-slider').getBoundingClientRect();"
             " return [r.left, r.top, r.width, r.height]; })()"
         )
         page.click(box[0] + 0.25 * box[2], box[1] + box[3] / 2)
-        page.evaluate(f"{api}.idle()")
         clicked = page.evaluate(f"{api}.index()")
-        assert abs(clicked - 0.25 * (len(fig["frames"]) - 1)) < 0.05 * len(fig["frames"])
-        np.testing.assert_allclose(drawn_leg(), frame_leg(clicked))
+        assert abs(clicked - 0.25 * (len(times) - 1)) < 0.05 * len(times)
+        assert page.evaluate(f"{api}.view.frame") == clicked
         # A click on a time-series plot at t = 9 s moves the animation there.
         at = page.evaluate(
             "(() => { const gd = document.getElementById('mb-series'), r = gd.getBoundingClientRect();"
@@ -278,37 +355,17 @@ def test_report_in_headless_chromium(report, tmp_path):
         )
         page.click(*at)
         page.wait_for(f"{api}.index() !== {clicked}")
-        page.evaluate(f"{api}.idle()")
         assert page.evaluate(f"{api}.times[{api}.index()]") == pytest.approx(9.0, abs=0.05)
         # Play advances the animation; pause stops it.
+        at9 = page.evaluate(f"{api}.index()")
         page.evaluate(f"{api}.play()")
-        page.wait_for(f"{api}.index() > {clicked}", timeout=10)
+        page.wait_for(f"{api}.index() > {at9}", timeout=10)
         page.evaluate(f"{api}.pause()")
         assert page.evaluate(f"{api}.playing()") is False
-        page.evaluate(f"{api}.seek({k})")
-        page.evaluate(f"{api}.idle()")
-
         assert page.console_errors() == []
         urls = page.requested_urls()
-        assert urls and all(u.startswith(("file:", "data:", "blob:")) for u in urls), urls
-
-        # The 3D view really rendered (WebGL): the legs' colours are on screen.
-        shot = page.screenshot(full_page=True)
-        out = artifacts_dir(tmp_path) / "report_screenshot.png"
-        out.write_bytes(shot)
-        box = page.evaluate(
-            "(() => { const r = document.getElementById('mb-rig').getBoundingClientRect();"
-            " return [r.left + scrollX, r.top + scrollY, r.width, r.height]; })()"
-        )
-        colours = {d["line"]["color"] for d in fig["frames"][k]["data"] if "line" in d and d["line"].get("width") == 11}
-    from PIL import Image
-
-    image = np.asarray(Image.open(out).convert("RGB"), dtype=int)
-    x0, y0, w, h = (int(v) for v in box)
-    view = image[y0 : y0 + h, x0 : x0 + w].reshape(-1, 3)
-    wanted = np.array([[int(v) for v in re.findall(r"\d+", c)] for c in colours])
-    near = np.min(np.abs(view[:, None, :] - wanted[None, :, :]).max(axis=2), axis=1) <= 6
-    assert near.sum() > 300, f"only {near.sum()} pixels of leg colour in the 3D view"
+        assert urls == [path.resolve().as_uri()], urls
+        (artifacts_dir(tmp_path) / "report_screenshot.png").write_bytes(page.screenshot(full_page=True))
 
 
 @pytest.mark.slow

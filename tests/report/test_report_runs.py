@@ -15,7 +15,7 @@ import shutil
 import numpy as np
 import pytest
 from browser import Browser, find_chromium
-from report_support import artifacts_dir, assert_self_contained, decode, embedded, leg_traces, manoeuvre, xyz
+from report_support import artifacts_dir, assert_self_contained, decode, embedded, manoeuvre, plotly_in
 
 from motionbase.cueing import washout as wo
 from motionbase.errors import DataError
@@ -25,7 +25,8 @@ from motionbase.live.loop import drive, write_stats
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import ReplaySource
 from motionbase.live.stewart_stage import StewartStage
-from motionbase.report.build import build_report, run_kind
+from motionbase.report.build import build_report, report_content, run_kind
+from motionbase.report.scene import decode_typed
 
 # JSBSim flights, MuJoCo runs, real-time loops or whole experiments: `pytest -m 'not slow'` skips them.
 pytestmark = pytest.mark.slow
@@ -58,6 +59,17 @@ def panel_traces(fig: dict, title: str) -> list[dict]:
 
 def series_panels(text: str) -> int:
     return embedded(text, "mb-series-figure")["meta"]["cursor_shapes"]
+
+
+def scene_frames(text: str) -> tuple[dict, dict]:
+    """The page's SCENE and its frames' arrays, decoded."""
+    scene = embedded(text, "mb-scene")
+    return scene, {k: decode_typed(v) for k, v in scene["frames"].items()}
+
+
+def nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Index of the sample of ``t`` nearest each of ``times``."""
+    return np.abs(np.asarray(t)[None, :] - np.asarray(times)[:, None]).argmin(axis=1)
 
 
 def pictures(text: str) -> list[bytes]:
@@ -129,19 +141,20 @@ def test_hydraulic_plots_are_the_case_errors(hydraulic_run, hydraulic_report):
 def test_hydraulic_3d_view_follows_eq_53(hydraulic_run, hydraulic_report, hydraulic):
     """The platform centre drawn is paper 002 eq. 53's r, turned from π0 (z up) into {B} (z down)."""
     _, summary = hydraulic_run
-    fig = embedded(hydraulic_report, "mb-rig-figure")
+    scene, frames = scene_frames(hydraulic_report)
     p = TrajectoryParams(**summary["trajectory"])
     w = 2 * math.pi * p.f
-    for k in (0, len(fig["frames"]) // 2, len(fig["frames"]) - 1):
-        t = fig["meta"]["frame_times"][k]
-        drawn = dict(zip(fig["frames"][k]["traces"], fig["frames"][k]["data"]))
-        centre = xyz(drawn[5])[0]  # the forward axis starts at the platform centre
+    times = frames["t"]
+    motion_t = report_content(hydraulic_run[0]).motion.t
+    for k in (0, len(times) // 2, len(times) - 1):
+        t = motion_t[nearest(motion_t, times[k : k + 1])[0]]  # the sample the frame shows
+        centre = frames["poses"][k, 0, 9:]  # the platform's origin in {B}
         expected = [p.x * math.sin(w * t), -p.y * math.cos(w * t), -(p.z1 + p.z * math.sin(w * t))]
         np.testing.assert_allclose(centre, expected, atol=2e-6)
-        # Legs run from the base joints.
-        for j, trace in enumerate(leg_traces(fig)):
-            np.testing.assert_allclose(xyz(drawn[trace])[0], hydraulic.base_joints[j], atol=1e-6)
-    assert fig["meta"]["frame_times"][-1] == pytest.approx(0.499)
+    # Legs run from the base joints.
+    for j, link in enumerate(scene["links"]):
+        np.testing.assert_allclose(link["from"][1], hydraulic.base_joints[j], atol=1e-6)
+    assert times[-1] == pytest.approx(0.499) and len(times) == 26  # 0.5 s at 50 frames per s
 
 
 # ----------------------------------------------------------------------------- rotary rig
@@ -158,8 +171,13 @@ def test_rotary_report(rotary_run):
     out, summary, text = rotary_run
     assert summary["kind"] == "rotary-rig" and run_kind(out) == "rotary-rig" and "report.html" in summary["files"]
     assert_self_contained(text)
-    assert embedded(text, "mb-rig-figure") is None and embedded(text, "mb-series-figure") is None
-    assert "<h2>Motion</h2>" not in text
+    # The rig animated (paper 001's gimbal, issue 14), with its angle plots.
+    scene, frames = scene_frames(text)
+    motion = report_content(out).motion
+    assert scene["kind"] == "rotary" and "<h2>Motion</h2>" in text and plotly_in(text)
+    assert [name for _, name in scene["segments"]] == list(summary["manoeuvres"])
+    np.testing.assert_allclose(frames["value"], motion.angles[nearest(motion.t, frames["t"])], atol=1e-6)
+    assert series_panels(text) >= 3
     fits = table_rows(text, "Identification: validation fit (%)")
     for axis in ("roll", "pitch", "yaw"):
         r = row(fits, axis)
@@ -240,18 +258,19 @@ def test_drive_plots_and_3d_view_are_the_log(drive_run, drive_report, electric):
     np.testing.assert_allclose(decode(lengths[0]["x"]), t)
     velocity = panel_traces(series, "actuator velocities")
     np.testing.assert_allclose(decode(velocity[2]["y"])[1:], np.diff(L[:, 2]) * 250, rtol=1e-5, atol=1e-6)
-    # The 3D frames: forward kinematics of the logged lengths, drawn leg by leg.
-    fig = embedded(drive_report, "mb-rig-figure")
-    samples = fig["meta"]["frame_samples"]
-    assert len(samples) == 300 and samples[-1] == len(t) - 1
-    np.testing.assert_allclose(fig["meta"]["frame_times"], t[samples], atol=1e-6)
+    # The frames: forward kinematics of the logged lengths, leg by leg, at 50 frames per s of the log.
+    scene, frames = scene_frames(drive_report)
+    motion = report_content(drive_run[0]).motion
+    times = frames["t"]
+    assert len(times) == round((t[-1] - t[0]) * 50) + 1 and times[-1] == pytest.approx(t[-1])
+    samples = nearest(t, motion.t[nearest(motion.t, times)])  # the log's sample behind each frame
     moved = False
-    for k in range(0, 300, 23):
-        drawn = dict(zip(fig["frames"][k]["traces"], fig["frames"][k]["data"]))
-        for j, trace in enumerate(leg_traces(fig)):
-            ends = xyz(drawn[trace])
-            np.testing.assert_allclose(ends[0], electric.base_joints[j], atol=1e-6)
-            assert np.linalg.norm(ends[1] - ends[0]) == pytest.approx(L[samples[k], j], abs=3e-6)
+    for k in range(0, len(times), 7):
+        R, p = frames["poses"][k, 0, :9].reshape(3, 3), frames["poses"][k, 0, 9:]
+        for j, link in enumerate(scene["links"]):
+            np.testing.assert_allclose(link["from"][1], electric.base_joints[j], atol=1e-6)
+            end = R @ np.asarray(link["to"][1]) + p
+            assert np.linalg.norm(end - np.asarray(link["from"][1])) == pytest.approx(L[samples[k], j], abs=5e-6)
         moved |= not np.allclose(L[samples[k]], L[0])
     assert moved
 
@@ -284,24 +303,18 @@ def test_drive_files_are_found_and_checked(drive_run, tmp_path, hydraulic):
 
 @pytest.mark.skipif(find_chromium() is None, reason="no chromium binary on PATH (apt-get install chromium)")
 def test_reports_in_headless_chromium(drive_run, drive_report, rotary_run, tmp_path):
-    fig = embedded(drive_report, "mb-rig-figure")
-    leg = leg_traces(fig)[0]
+    _, frames = scene_frames(drive_report)
     shots = artifacts_dir(tmp_path)
     api = "window.motionbaseReport"
     with Browser.launch() as browser:
         page = browser.open((drive_run[0] / "report.html").resolve().as_uri())
-        page.wait_for(f"!!({api} && {api}.ready)")
-        page.evaluate(f"{api}.ready.then(() => true)", timeout=20)
-        assert page.evaluate(f"{api}.frameCount") == len(fig["frames"])
-        k = 2 * len(fig["frames"]) // 3
+        page.evaluate(f"{api}.ready", timeout=30)
+        assert page.evaluate(f"{api}.frameCount") == len(frames["t"])
+        k = 2 * len(frames["t"]) // 3
         page.evaluate(f"{api}.seek({k})")
-        page.evaluate(f"{api}.idle()")
-        drawn = np.array(
-            page.evaluate(f"['x', 'y', 'z'].map(a => Array.from(document.getElementById('mb-rig').data[{leg}][a]))")
-        ).T
-        np.testing.assert_allclose(drawn, xyz(dict(zip(fig["frames"][k]["traces"], fig["frames"][k]["data"]))[leg]))
+        assert page.evaluate(f"[{api}.index(), {api}.view.frame]") == [k, k]
         assert page.evaluate("document.getElementById('mb-series').layout.shapes[0].x0") == pytest.approx(
-            fig["meta"]["frame_times"][k]
+            frames["t"][k]
         )
         # The cursor lines moved in place are where plotly.js itself draws them from the layout.
         cursors = (
@@ -316,14 +329,23 @@ def test_reports_in_headless_chromium(drive_run, drive_report, rotary_run, tmp_p
             np.testing.assert_allclose(
                 [float(v) for v in re.findall(r"[-\d.]+", a)], [float(v) for v in re.findall(r"[-\d.]+", b)], atol=0.01
             )
+        # ... and still move after that redraw.
+        page.evaluate(f"{api}.seek(3)")
+        assert page.evaluate(cursors) != redrawn
         assert page.console_errors() == []
         (shots / "report_drive.png").write_bytes(page.screenshot(full_page=True))
 
-        page = browser.open((rotary_run[0] / "report.html").resolve().as_uri())
-        page.evaluate(f"{api}.ready.then(() => true)", timeout=20)
+        path = (rotary_run[0] / "report.html").resolve()
+        page = browser.open(path.as_uri())
+        page.evaluate(f"{api}.ready", timeout=30)
         images = page.evaluate("Array.from(document.images).map(i => i.complete && i.naturalWidth > 0)")
         assert len(images) >= 17 and all(images)
+        _, rotary = scene_frames(rotary_run[2])
+        assert page.evaluate(f"{api}.frameCount") == len(rotary["t"])
+        page.evaluate(f"{api}.seek({len(rotary['t']) // 2})")
+        assert page.evaluate(f"{api}.view.frame") == len(rotary["t"]) // 2
+        assert page.evaluate("document.getElementById('mb-segment').textContent") in rotary_run[1]["manoeuvres"]
         assert page.console_errors() == []
         (shots / "report_rotary.png").write_bytes(page.screenshot(full_page=True))
         urls = page.requested_urls()
-        assert urls and all(u.startswith(("file:", "data:", "blob:")) for u in urls), urls
+        assert urls and all(u == path.as_uri() or u.startswith("data:image/") for u in urls), urls
