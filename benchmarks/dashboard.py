@@ -33,21 +33,12 @@ from motionbase.live.loop_stats import _CENTRES, StreamingStat
 from motionbase.live.sinks import open_sink
 from motionbase.live.sources import ReplaySource
 from motionbase.live.stewart_stage import StewartStage
-from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
 from motionbase.platform.loader import load_stewart_rig
 
 TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path.insert(0, str(TESTS))  # the test manoeuvre and the browser driver are the tests' own
 
-
-def manoeuvre(seconds: float) -> VehicleMotion:
-    """A surge pulse train and a roll-rate sine at 100 Hz (the rig moves the whole run)."""
-    t = np.arange(0.0, seconds, 0.01)
-    f = np.zeros((len(t), 3))
-    f[:, 2] = -STANDARD_GRAVITY
-    f[:, 0] = 2.0 * np.sin(2 * np.pi * 0.3 * t)
-    w = np.zeros((len(t), 3))
-    w[:, 0] = 0.1 * np.sin(2 * np.pi * 0.4 * t)
-    return VehicleMotion(t, f, w, np.gradient(w, t, axis=0), np.zeros((len(t), 3)))
+from live_support import manoeuvre  # noqa: E402
 
 
 class Mark:
@@ -107,7 +98,6 @@ def monitor_cost(board, stage) -> tuple[float, float, float]:
 
 def browse(url: str, seconds: float) -> None:
     """The helper: once told on stdin, open the dashboard in headless Chromium for ``seconds``; print its rate."""
-    sys.path.insert(0, str(TESTS))
     from browser import Browser
 
     sys.stdin.readline()  # the loop ran phase 1

@@ -2,7 +2,8 @@
 
 :func:`render_html` writes a single document that opens offline: the rig's
 SCENE (:func:`motionbase.report.scene.build_scene`, plain JSON), its canvas
-renderer (``static/scene3d.js``, ``static/attitude.js``), the page's style and
+renderer (``static/scene3d.js`` and the scripts it needs, ``static/attitude.js``:
+:func:`motionbase.report.assets.scene_scripts`), the page's style and
 script (``static/report.css``, ``static/report.js``, read with
 :func:`motionbase.report.assets.static_text`) and all data are embedded;
 images are data URIs; nothing is fetched.
@@ -30,7 +31,7 @@ import json
 from functools import cache
 
 from motionbase import __version__
-from motionbase.report.assets import static_text
+from motionbase.report.assets import scene_scripts, static_text
 from motionbase.report.content import Cell, Picture, ReportContent, RotaryMotion, Table
 from motionbase.report.plotly_figures import MAX_POINTS, series_figure, use_colour
 from motionbase.report.scene import build_scene
@@ -218,9 +219,7 @@ def render_html(
     scripts = ""
     if scene is not None:
         scripts += f'<script type="application/json" id="mb-scene">{_json_for_script(scene)}</script>\n'
-        scripts += _script(static_text("scene3d.js"))
-        if "attitude" in scene["frames"]:
-            scripts += _script(static_text("attitude.js"))
+        scripts += "".join(_script(static_text(name)) for name in scene_scripts("attitude" in scene["frames"]))
     if scene is not None or series is not None:
         scripts += _script(static_text("report.js"))
     if series is not None:

@@ -284,12 +284,12 @@ def _primitives(scene: dict, scale: float, ghost: bool) -> _Prims:
 
 
 def _grid_step(span: float) -> float:
-    """Grid spacing (m) for a floor span: about 6 to 16 lines across (scene3d.js's)."""
+    """Grid spacing (m) for a floor span: about 6 to 16 lines across (scene_geometry.js's gridStep)."""
     return 1.0 if span > 6 else 0.5 if span > 2 else 0.25 if span > 0.8 else 0.1
 
 
 def _floor_grid(scene: dict, pilot: bool) -> tuple[list, float]:
-    """The floor grid under everything (body 0, at the largest z: z is down) and its spacing, as scene3d.js draws it.
+    """The floor grid under everything (body 0, at the largest z: z is down) and its spacing, as in scene_geometry.js.
 
     Orbit cameras: the bounds and 8 % more.  The pilot's eye: six spans
     round the target at twice the spacing, so the floor reaches the horizon and

@@ -23,6 +23,7 @@ from motionbase.live.dashboard.server import host_allowed, origin_allowed
 from motionbase.live.loop import MONITOR_ESTOP_REASON, DriveStats, drive
 from motionbase.live.safety import SafetyStatus
 from motionbase.live.sinks import read_actuator_log
+from motionbase.report.assets import scene_scripts
 
 N = 6
 
@@ -198,9 +199,11 @@ def board():
 @pytest.mark.slow
 def test_the_page_its_files_and_the_scene_are_served_without_cors(board):
     status, headers, html = request(board, "GET", "/")
-    assert status == 200 and "dashboard.js" in html and "scene3d.js" in html
+    scripts = [f'<script src="/static/{name}">' for name in (*scene_scripts(attitude=False), "dashboard.js")]
+    assert status == 200 and all(tag in html for tag in scripts), html
+    assert [html.index(tag) for tag in scripts] == sorted(html.index(tag) for tag in scripts)  # in load order
     assert "frame-ancestors 'none'" in headers["content-security-policy"]
-    for name in ("dashboard.js", "dashboard.css", "scene3d.js"):
+    for name in ("dashboard.js", "dashboard.css", *scene_scripts(attitude=True)):
         status, headers, text = request(board, "GET", f"/static/{name}")
         assert status == 200 and len(text) > 500, name
     status, _, scene = request(board, "GET", "/scene.json")

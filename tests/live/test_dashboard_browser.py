@@ -18,13 +18,13 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
+import live_support
 import numpy as np
 import pytest
 from browser import Browser, find_chromium
 
 from motionbase.live.loop import MONITOR_ESTOP_REASON
 from motionbase.live.sinks import read_actuator_log
-from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
 from motionbase.vehicle.logfile import write_motion
 
 pytestmark = [
@@ -34,13 +34,8 @@ pytestmark = [
 
 
 def manoeuvre(path: Path, seconds: float = 120.0) -> Path:
-    t = np.arange(0.0, seconds, 0.01)
-    f = np.zeros((len(t), 3))
-    f[:, 2] = -STANDARD_GRAVITY
-    f[:, 0] = 2.0 * np.sin(2 * np.pi * 0.3 * t)
-    w = np.zeros((len(t), 3))
-    w[:, 0] = 0.1 * np.sin(2 * np.pi * 0.4 * t)
-    return write_motion(VehicleMotion(t, f, w, np.gradient(w, t, axis=0), np.zeros((len(t), 3))), path)
+    """The shared test manoeuvre (:func:`live_support.manoeuvre`) written as a motion log at ``path``."""
+    return write_motion(live_support.manoeuvre(seconds), path)
 
 
 def start_drive(*args: str) -> tuple[subprocess.Popen, str]:

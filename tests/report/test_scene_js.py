@@ -1,9 +1,9 @@
 """The browser renderers (scene3d.js, attitude.js) in headless Chromium: what they draw, where, and how fast.
 
-The page under test inlines the two scripts (as the report and the dashboard do) and a SCENE built by
-:func:`motionbase.report.scene.build_scene` from a real rig's motion.  The checks read the canvas's pixels,
-the texts the renderer says it drew and its projection, so a mirrored camera, a hidden label or a dead
-interaction fails here.
+The page under test inlines the scripts (:func:`motionbase.report.assets.scene_scripts`, as the report and the
+dashboard do) and a SCENE built by :func:`motionbase.report.scene.build_scene` from a real rig's motion.  The
+checks read the canvas's pixels, the texts the renderer says it drew and its projection, so a mirrored camera,
+a hidden label or a dead interaction fails here.
 """
 
 import json
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from browser import Browser, find_chromium
 
-from motionbase.report.assets import static_text
+from motionbase.report.assets import scene_scripts, static_text
 from motionbase.report.content import RigMotion, RotaryMotion
 from motionbase.report.scene import (
     build_scene,
@@ -90,6 +90,7 @@ def _motion(rig, amplitude=1.0, duration=6.0, rate=100.0, offset=(0.0,) * 6):
 
 
 def _page_html(scene: dict) -> str:
+    scripts = "".join(f"<script>{static_text(name)}</script>\n" for name in scene_scripts(attitude=True))
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>scene3d test</title>
 <style>body {{ margin: 0; font: 13px sans-serif; }} canvas {{ display: block; }}</style></head>
@@ -97,9 +98,7 @@ def _page_html(scene: dict) -> str:
 <canvas id="rig" style="width:{W}px;height:{H}px"></canvas>
 <canvas id="ai" style="width:{AW}px;height:{AH}px"></canvas>
 <div style="height:3000px">tall, so that the page can scroll</div>
-<script>{static_text("scene3d.js")}</script>
-<script>{static_text("attitude.js")}</script>
-<script>{HELPERS}</script>
+{scripts}<script>{HELPERS}</script>
 <script>
 window.SCENE = {json.dumps(scene)};
 window.view = MotionbaseScene.create(document.getElementById("rig"), SCENE, {{camera: "iso"}});

@@ -2,9 +2,10 @@
 
 Routes:
 
-- ``GET /``: the page (``static/dashboard.html``); ``GET /static/NAME``: its script and style sheet and the
-  report's ``scene3d.js`` (:func:`motionbase.report.assets.static_text`): one renderer for the report and the
-  dashboard.  Nothing is fetched from anywhere else: the page works offline.
+- ``GET /``: the page (``static/dashboard.html``, with the rig renderer's script elements); ``GET /static/NAME``:
+  its script and style sheet and the report's ``scene3d.js`` and the scripts it needs
+  (:func:`motionbase.report.assets.scene_scripts`, :func:`~motionbase.report.assets.static_text`): one renderer
+  for the report and the dashboard.  Nothing is fetched from anywhere else: the page works offline.
 - ``GET /scene.json``: the rig's static scene (:func:`motionbase.report.scene.stewart_scene_geometry` or
   :func:`~motionbase.report.scene.rotary_scene_geometry`) and the run's facts (rig, rate, channel names).
 - ``GET /ws``: a websocket streaming the state (:meth:`StateBuilder.state`) at :data:`STREAM_HZ`; each page is
@@ -44,6 +45,7 @@ from aiohttp import WSMsgType, web
 
 from motionbase.errors import MotionbaseError
 from motionbase.live.dashboard.snapshot import COMMANDS, Layout, SnapshotReader, snapshot_dict
+from motionbase.report.assets import scene_scripts, static_text
 
 __all__ = ["COMMAND_RATE_HZ", "STREAM_HZ", "ServerConfig", "StateBuilder", "host_allowed", "make_app", "serve"]
 
@@ -62,9 +64,10 @@ RATE_WINDOW_S = 1.0
 _STATIC = {
     "dashboard.js": ("dashboard", "application/javascript"),
     "dashboard.css": ("dashboard", "text/css"),
-    "scene3d.js": ("report", "application/javascript"),
-    "attitude.js": ("report", "application/javascript"),
+    **{name: ("report", "application/javascript") for name in scene_scripts(attitude=True)},
 }
+#: Where ``dashboard.html`` wants the rig renderer's script elements.
+_SCENE_SCRIPTS_MARK = "<!-- scene scripts -->"
 _SECURITY_HEADERS = {
     "Content-Security-Policy": "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
     "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'",
@@ -306,7 +309,8 @@ async def _index(request: web.Request) -> web.Response:
     from importlib import resources
 
     html = resources.files("motionbase.live.dashboard").joinpath("static", "dashboard.html").read_text("utf-8")
-    return web.Response(text=html, content_type="text/html", charset="utf-8")
+    tags = "\n    ".join(f'<script src="/static/{name}"></script>' for name in scene_scripts(attitude=False))
+    return web.Response(text=html.replace(_SCENE_SCRIPTS_MARK, tags), content_type="text/html", charset="utf-8")
 
 
 async def _static(request: web.Request) -> web.Response:
@@ -315,8 +319,6 @@ async def _static(request: web.Request) -> web.Response:
         return _refuse(404, f"no such file: {name}")
     package, content_type = _STATIC[name]
     if package == "report":
-        from motionbase.report.assets import static_text
-
         text = static_text(name)
     else:
         from importlib import resources

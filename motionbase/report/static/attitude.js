@@ -9,6 +9,8 @@
  * The aircraft symbol is fixed; the horizon moves: in a right bank it turns anticlockwise (its right end
  * rises, the ground fills the right), nose up moves it down (more sky).  The roll scale (10, 20, 30, 45,
  * 60°) is fixed on the bezel and the sky pointer turns with the horizon.
+ *
+ * Needs canvas_fit.js (window.MotionbaseCanvas: the backing store's size) loaded before it.
  */
 (function (global) {
   "use strict";
@@ -43,33 +45,12 @@
     var texts = [];
     var lastLayout = null;
 
-    function measure() {
-      var r = canvas.getBoundingClientRect();
-      return [r.width, r.height];
-    }
-    function resize() {
-      var s = measure();
-      var ratio = global.devicePixelRatio || 1;
-      if (!(s[0] > 0 && s[1] > 0)) {
-        if (cssW) return; // hidden: keep the last size
-        s = [canvas.width || 300, canvas.height || 150];
-      }
-      if (Math.abs(s[0] - cssW) < 0.5 && Math.abs(s[1] - cssH) < 0.5 && ratio === dpr && canvas.width > 0) {
-        if (last) draw(last[0], last[1], last[2]);
-        return;
-      }
-      cssW = Math.max(1, s[0]);
-      cssH = Math.max(1, s[1]);
-      dpr = ratio;
-      canvas.width = Math.round(cssW * dpr);
-      canvas.height = Math.round(cssH * dpr);
-      var after = measure();
-      if (Math.abs(after[0] - cssW) > 0.5 || Math.abs(after[1] - cssH) > 0.5) {
-        canvas.style.width = cssW + "px";
-        canvas.style.height = cssH + "px";
-      }
+    var box = global.MotionbaseCanvas.fit(canvas, function (b) {
+      cssW = b.width;
+      cssH = b.height;
+      dpr = b.ratio;
       if (last) draw(last[0], last[1], last[2]);
-    }
+    });
 
     /** Layout: the horizon disc on top, the heading tape under it, the readouts (1 to 3 rows) at the bottom. */
     function layout(readouts) {
@@ -256,7 +237,7 @@
       pitch = +pitch || 0;
       yaw = +yaw || 0;
       last = [roll, pitch, yaw];
-      if (!cssW) resize();
+      if (!cssW) box.resize();
       texts = [];
       ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
       ctx.clearRect(0, 0, cssW, cssH);
@@ -279,11 +260,10 @@
       draws += 1;
     }
 
-    if (typeof ResizeObserver !== "undefined") new ResizeObserver(resize).observe(canvas);
-    resize();
+    box.resize();
     var ai = {
       draw: draw,
-      resize: resize,
+      resize: box.resize,
       drawnLabels: function () {
         return texts.slice();
       },

@@ -10,242 +10,34 @@
  *   view.show(k); view.showState({poses, use, value}); view.setCamera("top"); view.setMagnify(5);
  *
  * Drawing is painter's order (far to near by mean depth per primitive); every text is drawn last with a
- * white halo so that no leg or plate ever hides a label.
+ * white halo so that no leg or plate ever hides a label.  This file holds the view: the cameras, the poses
+ * drawn (motion magnification), the projection and near-plane clipping, the depth-sorted drawing, the
+ * interaction (orbit, zoom, hover) and the public API.
+ *
+ * Needs loaded before it, in this order: canvas_fit.js (window.MotionbaseCanvas: the backing store's size),
+ * scene_geometry.js (window.MotionbaseSceneGeometry: vectors, rotations, the SCENE compiled, the floor grids),
+ * scene_overlay.js (window.MotionbaseSceneOverlay: stroke-use colours, labels, axis triad, captions, tooltip).
+ * motionbase.report.assets.scene_scripts() names them in that order.
  */
 (function (global) {
   "use strict";
 
-  var USE_STOPS = [
-    [0.0, [26, 152, 80]],
-    [0.5, [254, 224, 139]],
-    [0.8, [252, 141, 89]],
-    [1.0, [215, 48, 39]],
-  ];
-  var BEYOND = [127, 0, 0];
+  var G = global.MotionbaseSceneGeometry, O = global.MotionbaseSceneOverlay;
+  var sub = G.sub, dot = G.dot, cross = G.cross, norm = G.norm, unit = G.unit, rotate = G.rotate;
+  var transform = G.transform, matMul = G.matMul, matTMul = G.matTMul, rotLog = G.rotLog, rotExp = G.rotExp;
+  var flatten = G.flatten, useColour = O.useColour;
   var ORBIT_FOV = (30 * Math.PI) / 180; // narrow lens: little perspective distortion of the rig
   var PILOT_FOV = (84 * Math.PI) / 180; // a wide lens from the pilot's eye, as in a cockpit
   var PILOT_LOOK_DOWN = (35 * Math.PI) / 180;
   var FILL_FRACTION = 0.85; // the scene bounds fill this share of the canvas
   var VERTICAL = [0, 0, -1]; // world "up" in {B} (z down): the turntable axis when orbiting
-  var FONT = "-apple-system, 'Segoe UI', Roboto, Helvetica, Arial, sans-serif";
-  var AXES = [
-    { text: "x forward", v: [1, 0, 0], color: "#c0392b" },
-    { text: "y right", v: [0, 1, 0], color: "#1e8449" },
-    { text: "z down", v: [0, 0, 1], color: "#1f5fa8" },
-  ];
-
-  // ------------------------------------------------------------------ small helpers
-
-  /** Stroke use (fraction) → CSS colour: green at 0, yellow, orange, red at 1, dark red beyond. */
-  function useColour(u) {
-    if (!(u <= 1)) return u > 1 ? "rgb(" + BEYOND.join(",") + ")" : "rgb(128,128,128)"; // NaN: grey
-    if (u < 0) u = 0;
-    for (var i = 1; i < USE_STOPS.length; i++) {
-      var a = USE_STOPS[i - 1], b = USE_STOPS[i], w = (u - a[0]) / (b[0] - a[0]);
-      if (u <= b[0]) return "rgb(" + [0, 1, 2].map((c) => Math.round(a[1][c] + w * (b[1][c] - a[1][c]))).join(",") + ")";
-    }
-    return "rgb(" + USE_STOPS[USE_STOPS.length - 1][1].join(",") + ")";
-  }
-
-  function flatten(a, out) {
-    out = out || [];
-    for (var i = 0; i < a.length; i++) {
-      if (Array.isArray(a[i]) || ArrayBuffer.isView(a[i])) flatten(a[i], out);
-      else out.push(+a[i]);
-    }
-    return out;
-  }
-
-  /** A typed-array spec {dtype, shape, bdata} (base64, little endian) → Float32Array/Float64Array, once. */
-  function decode(spec) {
-    if (spec == null) return null;
-    if (ArrayBuffer.isView(spec)) return spec;
-    if (Array.isArray(spec)) return Float64Array.from(flatten(spec));
-    var bin = atob(spec.bdata), bytes = new Uint8Array(bin.length);
-    for (var i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-    var T = { f4: Float32Array, f8: Float64Array, i4: Int32Array, u1: Uint8Array }[spec.dtype] || Float32Array;
-    return new T(bytes.buffer);
-  }
-
-  function sub(a, b) { return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]; }
-  function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-  function cross(a, b) { return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]; }
-  function norm(a) { return Math.sqrt(dot(a, a)); }
-  function unit(a) {
-    var n = norm(a);
-    return n > 1e-12 ? [a[0] / n, a[1] / n, a[2] / n] : [0, 0, 0];
-  }
-  /** Rotate v about the unit axis k by angle t (Rodrigues). */
-  function rotate(v, k, t) {
-    var c = Math.cos(t), s = Math.sin(t), kv = cross(k, v), kd = dot(k, v) * (1 - c);
-    return [v[0] * c + kv[0] * s + k[0] * kd, v[1] * c + kv[1] * s + k[1] * kd, v[2] * c + kv[2] * s + k[2] * kd];
-  }
-
-  /** R·q + p for the pose at pose[o..o+11] (row-major R, then p) and the point q at pts[i..i+2]. */
-  function transform(pose, o, pts, i) {
-    var x = pts[i], y = pts[i + 1], z = pts[i + 2];
-    return [
-      pose[o] * x + pose[o + 1] * y + pose[o + 2] * z + pose[o + 9],
-      pose[o + 3] * x + pose[o + 4] * y + pose[o + 5] * z + pose[o + 10],
-      pose[o + 6] * x + pose[o + 7] * y + pose[o + 8] * z + pose[o + 11],
-    ];
-  }
-
-  // Rotations are row-major 3×3 arrays (9 numbers), as in the scene's poses.
-  function matMul(a, b) {
-    var o = new Array(9);
-    for (var i = 0; i < 3; i++)
-      for (var j = 0; j < 3; j++) o[i * 3 + j] = a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j];
-    return o;
-  }
-  function matTMul(a, b) {
-    // aᵀ·b
-    var o = new Array(9);
-    for (var i = 0; i < 3; i++)
-      for (var j = 0; j < 3; j++) o[i * 3 + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
-    return o;
-  }
-  /** Rotation vector (axis·angle) of a rotation matrix: the matrix logarithm. */
-  function rotLog(q) {
-    var c = Math.max(-1, Math.min(1, (q[0] + q[4] + q[8] - 1) / 2)), th = Math.acos(c);
-    var w = [q[7] - q[5], q[2] - q[6], q[3] - q[1]], s = Math.sin(th);
-    if (th < 1e-7) return [w[0] / 2, w[1] / 2, w[2] / 2];
-    if (s > 1e-6) {
-      var f = th / (2 * s);
-      return [w[0] * f, w[1] * f, w[2] * f];
-    }
-    // Near 180°: the axis is the dominant column of (Q + I)/2.
-    var d = [q[0], q[4], q[8]], i = d[0] >= d[1] && d[0] >= d[2] ? 0 : d[1] >= d[2] ? 1 : 2;
-    var col = [(q[i] + (i === 0 ? 1 : 0)) / 2, (q[3 + i] + (i === 1 ? 1 : 0)) / 2, (q[6 + i] + (i === 2 ? 1 : 0)) / 2];
-    var a = unit(col);
-    return [a[0] * th, a[1] * th, a[2] * th];
-  }
-  /** Rotation matrix of a rotation vector: the matrix exponential. */
-  function rotExp(w) {
-    var th = norm(w);
-    if (th < 1e-12) return [1, 0, 0, 0, 1, 0, 0, 0, 1];
-    var k = [w[0] / th, w[1] / th, w[2] / th], s = Math.sin(th), c1 = 1 - Math.cos(th), x = k[0], y = k[1], z = k[2];
-    return [
-      1 - c1 * (y * y + z * z), -s * z + c1 * x * y, s * y + c1 * x * z,
-      s * z + c1 * x * y, 1 - c1 * (x * x + z * z), -s * x + c1 * y * z,
-      -s * y + c1 * x * z, s * x + c1 * y * z, 1 - c1 * (x * x + y * y),
-    ]; // prettier-ignore
-  }
-
-  // ------------------------------------------------------------------ the scene, compiled once
-
-  function points(list) { return Float64Array.from(flatten(list || [])); }
-
-  function compile(scene) {
-    var slot = 0;
-    var bodies = (scene.bodies || []).map(function (b, i) {
-      var moving = i > 0 && !!b.moving;
-      return {
-        name: b.name || "body " + i,
-        slot: moving ? slot++ : -1,
-        lines: (b.lines || []).map((l) => ({
-          pts: points(l.points),
-          color: l.color || "#444",
-          width: l.width || 1,
-          closed: !!l.closed,
-          dash: !!l.dash,
-        })),
-        fills: (b.fills || []).map((f) => ({ pts: points(f.points), color: f.color || "rgba(128,128,128,0.4)" })),
-        markers: (b.markers || []).map((m) => ({
-          pt: points(m.point),
-          color: m.color || "#333",
-          size: m.size || 5,
-          name: m.name || "",
-        })),
-        labels: (b.labels || []).map((l) => ({ pt: points(l.point), text: String(l.text) })),
-      };
-    });
-    var bodyTexts = {};
-    bodies.forEach((b) => b.labels.forEach((l) => (bodyTexts[l.text] = true)));
-    var links = (scene.links || []).map(function (l, i) {
-      return {
-        name: l.name || "link " + (i + 1),
-        fromBody: l.from[0],
-        from: points(l.from[1]),
-        toBody: l.to[0],
-        to: points(l.to[1]),
-        width: l.width || 5,
-        stroke: l.stroke || null,
-        // The scene may already number the actuators as body labels; draw each number once.
-        label: l.label != null && !bodyTexts[String(l.label)] ? String(l.label) : null,
-      };
-    });
-    var fr = scene.frames || {};
-    var poses = decode(fr.poses), M = slot, L = links.length || (scene.channels || []).length;
-    var F = fr.t ? decode(fr.t).length : poses && M ? poses.length / (12 * M) : 0, use = decode(fr.use);
-    if (use && F) L = use.length / F;
-    var b0 = (scene.bounds && scene.bounds[0]) || [-1, -1, -1], b1 = (scene.bounds && scene.bounds[1]) || [1, 1, 1];
-    return {
-      kind: scene.kind,
-      bodies: bodies,
-      links: links,
-      neutral: (scene.neutral || []).map((l) => ({
-        pts: points(l.points),
-        color: l.color || "#8a94a0",
-        dash: l.dash !== false,
-        width: l.width || 1.5,
-        closed: l.closed !== false,
-      })),
-      bounds: [b0.slice(), b1.slice()],
-      target: scene.target ? scene.target.slice() : [(b0[0] + b1[0]) / 2, (b0[1] + b1[1]) / 2, (b0[2] + b1[2]) / 2],
-      cameras: scene.cameras || {},
-      channels: scene.channels || [],
-      M: M,
-      L: L,
-      F: F,
-      t: decode(fr.t),
-      poses: poses,
-      use: use,
-      value: decode(fr.value),
-      ghost: decode(fr.ghost),
-      neutralPose: scene.neutral_pose ? Float64Array.from(flatten(scene.neutral_pose)) : null,
-    };
-  }
-
-  /** Points the orbit cameras fit in view: the ground body, and the moving bodies at a dozen frames. */
-  function fitPoints(S) {
-    var out = [];
-    function add(pts, pose, o) {
-      for (var i = 0; i + 2 < pts.length; i += 3) out.push(pose ? transform(pose, o, pts, i) : [pts[i], pts[i + 1], pts[i + 2]]);
-    }
-    function addBody(b, pose, o) {
-      b.lines.concat(b.fills).forEach((l) => add(l.pts, pose, o));
-      b.markers.concat(b.labels).forEach((m) => add(m.pt, pose, o));
-    }
-    S.bodies.forEach((b) => b.slot < 0 && addBody(b, null, 0));
-    S.neutral.forEach((l) => add(l.pts, null, 0));
-    var moving = S.bodies.some((b) => b.slot >= 0);
-    if (moving && !(S.F && S.poses)) {
-      // No frames (live use): the bounds' corners stand for the moving bodies.
-      for (var c = 0; c < 8; c++) out.push([S.bounds[c & 1][0], S.bounds[(c >> 1) & 1][1], S.bounds[(c >> 2) & 1][2]]);
-      return out;
-    }
-    var n = Math.min(S.F, 12);
-    for (var j = 0; j < n; j++) {
-      var k = n > 1 ? Math.round((j * (S.F - 1)) / (n - 1)) : 0;
-      S.bodies.forEach((b) => b.slot >= 0 && addBody(b, S.poses, (k * S.M + b.slot) * 12));
-    }
-    return out.length ? out : [S.bounds[0], S.bounds[1]];
-  }
-
-  /** Grid spacing (m) for a floor span: about 6-16 lines across. */
-  function gridStep(span) {
-    if (span > 6) return 1;
-    if (span > 2) return 0.5;
-    if (span > 0.8) return 0.25;
-    return 0.1;
-  }
 
   // ------------------------------------------------------------------ the view
 
   function create(canvas, scene, opts) {
     opts = opts || {};
-    var S = compile(scene), ctx = canvas.getContext("2d"), cssW = 0, cssH = 0, dpr = 1, draws = 0, labels = [];
+    var S = G.compile(scene), ctx = canvas.getContext("2d"), cssW = 0, cssH = 0, dpr = 1, draws = 0;
+    var overlay = O.create(ctx);
     var legHits = []; // [ax, ay, bx, by, half width, link index] of the last draw, canvas px
     var markerHits = []; // [x, y, r, name]
     var magnify = 1, lastMs = 0;
@@ -253,23 +45,8 @@
     var effPose = new Float64Array(Math.max(1, S.M) * 12), ghostPose = S.ghost ? new Float64Array(S.M * 12) : null;
     var liveNeutral = null;
 
-    // Floor grid under everything, at the lowest point (largest z, since z is down).
-    var span = Math.max(S.bounds[1][0] - S.bounds[0][0], S.bounds[1][1] - S.bounds[0][1], 0.2), step = gridStep(span);
-    var gx0 = Math.floor((S.bounds[0][0] - 0.08 * span) / step) * step;
-    var gx1 = Math.ceil((S.bounds[1][0] + 0.08 * span) / step) * step;
-    var gy0 = Math.floor((S.bounds[0][1] - 0.08 * span) / step) * step;
-    var gy1 = Math.ceil((S.bounds[1][1] + 0.08 * span) / step) * step, gz = S.bounds[1][2], floorGrid = [];
-    for (var gxv = gx0; gxv <= gx1 + 1e-9; gxv += step) floorGrid.push([gxv, gy0, gz, gxv, gy1, gz]);
-    for (var gyv = gy0; gyv <= gy1 + 1e-9; gyv += step) floorGrid.push([gx0, gyv, gz, gx1, gyv, gz]);
-    // Pilot's view: a wider floor, so that the horizon-like grid shows the platform's roll and pitch.
-    var bigGrid = [], bstep = step * 2, bx0 = Math.floor((S.target[0] - 3 * span) / bstep) * bstep;
-    var by0 = Math.floor((S.target[1] - 3 * span) / bstep) * bstep, bn = Math.ceil((6 * span) / bstep);
-    for (var bi = 0; bi <= bn; bi++) {
-      bigGrid.push([bx0 + bi * bstep, by0, gz, bx0 + bi * bstep, by0 + bn * bstep, gz]);
-      bigGrid.push([bx0, by0 + bi * bstep, gz, bx0 + bn * bstep, by0 + bi * bstep, gz]);
-    }
-    var fitCloud = fitPoints(S);
-    var gridCaption = "grid " + (step < 1 ? step.toString().replace(/^0/, "0") : step) + " m";
+    // The floor grids under everything (the pilot's view has a wider one), and what the cameras fit in view.
+    var grids = G.floorGrids(S), span = grids.span, fitCloud = G.fitPoints(S);
 
     // ---- camera state
     var cam = null; // {name, mode: "orbit"|"pilot", dir, up, dist (null: fitted), zoom}
@@ -334,32 +111,12 @@
       return Math.max(d, zmax * 1.2 + 0.1 * span, 0.1);
     }
 
-    // ---- sizing
-    function measure() {
-      var rect = canvas.getBoundingClientRect();
-      return [rect.width, rect.height];
-    }
-    function resize() {
-      var s = measure(), ratio = global.devicePixelRatio || 1;
-      if (!(s[0] > 0 && s[1] > 0)) {
-        if (cssW) return; // hidden (display: none): keep the last size until it shows again
-        s = [canvas.width || 300, canvas.height || 150];
-      }
-      if (Math.abs(s[0] - cssW) < 0.5 && Math.abs(s[1] - cssH) < 0.5 && ratio === dpr && canvas.width > 0) {
-        redraw();
-        return;
-      }
-      cssW = Math.max(1, s[0]);
-      cssH = Math.max(1, s[1]);
-      dpr = ratio;
-      canvas.width = Math.round(cssW * dpr);
-      canvas.height = Math.round(cssH * dpr);
-      // A canvas sized only by its width/height attributes grows with its backing store: pin its CSS size.
-      var after = measure();
-      if (Math.abs(after[0] - cssW) > 0.5 || Math.abs(after[1] - cssH) > 0.5) {
-        canvas.style.width = cssW + "px";
-        canvas.style.height = cssH + "px";
-      }
+    // ---- sizing: canvas_fit.js keeps the backing store at the CSS size times the pixel ratio
+    var box = null; // MotionbaseCanvas.fit's, once the view can draw (below)
+    function onSize(b) {
+      cssW = b.width;
+      cssH = b.height;
+      dpr = b.ratio;
       redraw();
     }
 
@@ -506,13 +263,13 @@
 
     function render() {
       // Page zoom or a move to another screen changes the pixel ratio without resizing the element.
-      if ((global.devicePixelRatio || 1) !== dpr) return resize();
+      if ((global.devicePixelRatio || 1) !== dpr) return box.resize();
       var t0 = global.performance ? performance.now() : Date.now(), A = frameArrays();
       if (A && A.poses && S.M) effectivePoses(A.poses, A.off, effPose);
       if (A && A.ghost && ghostPose) effectivePoses(A.ghost, A.off, ghostPose);
       V = viewBasis();
       var prims = [];
-      labels = [];
+      overlay.begin(cssW, cssH);
       legHits = [];
       markerHits = [];
       var pending = []; // texts, drawn after every primitive
@@ -594,12 +351,14 @@
         return q.d - p.d;
       });
       for (var pi = 0; pi < prims.length; pi++) drawPrim(prims[pi]);
-      drawOverlay(); // the axis triad and the captions first: the scene's labels step aside from them
-      for (var li = 0; li < pending.length; li++) text(pending[li], true);
-      drawTexts();
+      // The axis triad and the captions first: the scene's labels step aside from them.
+      overlay.drawTriad(V);
+      overlay.drawCaptions(grids.caption, magnify, S.links.length > 0);
+      for (var li = 0; li < pending.length; li++) overlay.place(pending[li], true);
+      overlay.drawTexts();
       draws += 1;
       // A tooltip open during playback follows the leg's changing length and use.
-      if (hoverAt && tip && tip.style.display !== "none" && !drag) hover(hoverAt);
+      if (hoverAt && overlay.tipShown() && !drag) hover(hoverAt);
       lastMs = (global.performance ? performance.now() : Date.now()) - t0;
     }
 
@@ -643,7 +402,7 @@
     }
 
     function drawGrid() {
-      var c = new Float64Array(6), grid = cam.mode === "pilot" ? bigGrid : floorGrid;
+      var c = new Float64Array(6), grid = cam.mode === "pilot" ? grids.big : grids.floor;
       ctx.beginPath();
       for (var i = 0; i < grid.length; i++) {
         var g = grid[i];
@@ -696,112 +455,6 @@
       }
     }
 
-    /** A text with a white halo, kept inside the canvas; recorded for drawnLabels(). */
-    /** Place a text (kept inside the canvas; a movable one steps aside from texts already placed). */
-    function text(t, movable) {
-      var size = t.size || 12;
-      ctx.font = (t.bold ? "bold " : "") + size + "px " + FONT;
-      var w = ctx.measureText(t.text).width;
-      // A text whose anchor is well off the canvas (pilot's view) is not pulled onto it: it would mislead.
-      if (t.x < -30 || t.x > cssW + 30 || t.y < -30 || t.y > cssH + 30) return;
-      var align = t.align || "center", x0 = align === "left" ? t.x : align === "right" ? t.x - w : t.x - w / 2;
-      var tries = movable ? [[0, 0], [0, 1], [0, -1], [1, 0], [-1, 0], [0, 2], [0, -2], [1, 1], [-1, -1]] : [[0, 0]];
-      for (var i = 0; i < tries.length; i++) {
-        var left = Math.max(3, Math.min(cssW - 3 - w, x0 + tries[i][0] * (w + 4)));
-        var y = Math.max(size / 2 + 3, Math.min(cssH - size / 2 - 3, t.y + tries[i][1] * (size + 2)));
-        var box = { text: t.text, x: left + w / 2, y: y, width: w, height: size, color: t.color, font: ctx.font };
-        if (!labels.some((l) => overlap(l, box))) break;
-      }
-      labels.push(box);
-    }
-    function overlap(a, b) {
-      return Math.abs(a.x - b.x) < (a.width + b.width) / 2 + 1 && Math.abs(a.y - b.y) < (a.height + b.height) / 2;
-    }
-    /** Every text, last, with a white halo: no leg or plate ever covers one. */
-    function drawTexts() {
-      ctx.textAlign = "left"; ctx.textBaseline = "middle"; ctx.lineWidth = 4;
-      ctx.strokeStyle = "rgba(255,255,255,0.92)";
-      labels.forEach(function (l) {
-        ctx.font = l.font;
-        ctx.strokeText(l.text, l.x - l.width / 2, l.y);
-        ctx.fillStyle = l.color || "#1c2128";
-        ctx.fillText(l.text, l.x - l.width / 2, l.y);
-      });
-    }
-
-    function drawOverlay() {
-      // Axis triad, bottom left: the world axes turned as the camera sees them (no perspective).
-      // Room on every side for a name (about 60 px wide) beyond an arrow's tip.
-      var ox = Math.min(92, cssW / 4), oy = cssH - Math.min(56, cssH / 4), len = 28, boxes = [];
-      ctx.setLineDash([]);
-      AXES.forEach(function (a) {
-        var vx = dot(a.v, V.r), vy = -dot(a.v, V.u), vn = Math.sqrt(vx * vx + vy * vy);
-        ctx.strokeStyle = a.color; ctx.fillStyle = a.color; ctx.lineWidth = 2.5;
-        var lx, ly;
-        if (vn > 0.2) {
-          var ex = ox + vx * len, ey = oy + vy * len;
-          ctx.beginPath(); ctx.moveTo(ox, oy); ctx.lineTo(ex, ey); ctx.stroke();
-          // arrow head
-          var hx = vx / vn, hy = vy / vn;
-          ctx.beginPath(); ctx.moveTo(ex + hx * 5, ey + hy * 5);
-          ctx.lineTo(ex - hx * 3 - hy * 4, ey - hy * 3 + hx * 4);
-          ctx.lineTo(ex - hx * 3 + hy * 4, ey - hy * 3 - hx * 4); ctx.closePath(); ctx.fill();
-          // The name's box starts just beyond the tip, on the arrow's line.
-          ctx.font = "bold 12px " + FONT;
-          var tw = ctx.measureText(a.text).width, gap = 6 + Math.abs(hx) * (tw / 2) + Math.abs(hy) * 7;
-          lx = ex + hx * gap;
-          ly = ey + hy * gap;
-        } else {
-          // Pointing at (dot) or away from (cross) the viewer.
-          var toward = dot(a.v, V.f) < 0;
-          ctx.beginPath(); ctx.arc(ox, oy, 5, 0, 2 * Math.PI); ctx.stroke();
-          if (toward) {
-            ctx.beginPath(); ctx.arc(ox, oy, 1.8, 0, 2 * Math.PI); ctx.fill();
-          } else {
-            ctx.beginPath(); ctx.moveTo(ox - 3.5, oy - 3.5); ctx.lineTo(ox + 3.5, oy + 3.5);
-            ctx.moveTo(ox + 3.5, oy - 3.5); ctx.lineTo(ox - 3.5, oy + 3.5); ctx.stroke();
-          }
-          lx = ox;
-          ly = oy + 16;
-        }
-        boxes.push({ text: a.text, x: lx, y: ly, color: a.color, size: 12, bold: true });
-      });
-      // Keep the three axis names apart: push a name down while it overlaps one already placed.
-      ctx.font = "bold 12px " + FONT;
-      for (var i = 0; i < boxes.length; i++) {
-        var w = ctx.measureText(boxes[i].text).width;
-        boxes[i].w = w;
-        boxes[i].x = Math.max(3 + w / 2, Math.min(cssW - 3 - w / 2, boxes[i].x));
-        boxes[i].y = Math.max(10, Math.min(cssH - 10, boxes[i].y));
-        for (var tries = 0; tries < 6; tries++) {
-          var hit = false;
-          for (var j = 0; j < i; j++) {
-            if (Math.abs(boxes[i].x - boxes[j].x) < (w + boxes[j].w) / 2 + 2 && Math.abs(boxes[i].y - boxes[j].y) < 14) {
-              boxes[i].y = boxes[j].y + (boxes[i].y >= boxes[j].y || boxes[j].y - 15 < 10 ? 15 : -15);
-              if (boxes[i].y > cssH - 10) boxes[i].y = boxes[j].y - 15;
-              hit = true;
-            }
-          }
-          if (!hit) break;
-        }
-        text(boxes[i]);
-      }
-      // Captions: grid spacing, camera, magnification, stroke-use colour scale.
-      text({ text: gridCaption, x: cssW - 8, y: cssH - 12, size: 11, align: "right", color: "#5b6470" });
-      if (magnify !== 1) {
-        text({ text: "motion ×" + (+magnify.toFixed(2)), x: cssW - 8, y: 14, size: 13, bold: true, align: "right", color: "#a04000" });
-      }
-      if (S.links.length) {
-        var bw = Math.min(120, cssW * 0.25), bx = cssW - 8 - bw, by = cssH - 34;
-        var grad = ctx.createLinearGradient(bx, 0, bx + bw, 0);
-        USE_STOPS.forEach(function (s) {
-          grad.addColorStop(s[0], "rgb(" + s[1].join(",") + ")");
-        });
-        ctx.fillStyle = grad; ctx.fillRect(bx, by, bw, 7);
-        text({ text: "stroke use 0 – 100 %", x: bx + bw / 2, y: by - 9, size: 11, color: "#5b6470" });
-      }
-    }
-
     // ---- public drawing entry points
     function redraw() {
       if (!cssW) return;
@@ -834,7 +487,7 @@
     }
 
     // ---- interaction: drag orbits, wheel zooms, double-click resets, hover explains a leg
-    var drag = null, tip = null;
+    var drag = null;
     var hoverAt = null; // the last mouse position over the canvas (client px), while a tooltip shows
     function freeCamera() {
       if (cam.mode === "orbit" && cam.name === "free") return;
@@ -940,23 +593,7 @@
       if (A && A.use) parts.push(Math.round(100 * A.use[A.uoff + i]) + " % of stroke");
       return name + (parts.length ? ": " + parts.join(", ") : "");
     }
-    function showTip(msg, cx, cy) {
-      if (!tip) {
-        tip = document.createElement("div");
-        tip.className = "mb-scene-tip";
-        tip.style.cssText =
-          "position:fixed;pointer-events:none;z-index:20;background:rgba(28,33,40,0.9);color:#fff;" +
-          "font:12px " + FONT + ";padding:3px 7px;border-radius:4px;white-space:nowrap;";
-        document.body.appendChild(tip);
-      }
-      tip.textContent = msg;
-      tip.style.left = cx + 12 + "px";
-      tip.style.top = cy + 12 + "px";
-      tip.style.display = "block";
-    }
-    function hideTip() {
-      if (tip) tip.style.display = "none";
-    }
+    var showTip = overlay.showTip, hideTip = overlay.hideTip;
 
     canvas.addEventListener("pointerdown", onDown);
     canvas.addEventListener("pointermove", onMove);
@@ -976,12 +613,8 @@
     liveNeutral = null; // without frames, the first live state (not this rest pose) is the fallback neutral
     preset = opts.camera || "iso";
     cam = presetCamera(preset) || presetCamera("iso");
-    if (typeof ResizeObserver !== "undefined") {
-      new ResizeObserver(function () {
-        resize();
-      }).observe(canvas);
-    }
-    resize();
+    box = global.MotionbaseCanvas.fit(canvas, onSize);
+    box.resize();
     if (S.F && opts.frame !== null) show(opts.frame || 0);
 
     var view = {
@@ -989,9 +622,9 @@
       showState: showState,
       setCamera: setCamera,
       setMagnify: setMagnify,
-      resize: resize,
+      resize: box.resize,
       drawnLabels: function () {
-        return labels.map(function (l) {
+        return overlay.labels().map(function (l) {
           return { text: l.text, x: l.x, y: l.y, width: l.width, height: l.height };
         });
       },
@@ -1021,5 +654,5 @@
     return view;
   }
 
-  global.MotionbaseScene = { create: create, useColour: useColour, decode: decode, version: 1 };
+  global.MotionbaseScene = { create: create, useColour: useColour, decode: G.decode, version: 1 };
 })(typeof window !== "undefined" ? window : this);
