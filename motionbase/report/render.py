@@ -110,8 +110,10 @@ def _script(text: str) -> str:
 
 
 def _json_for_script(obj: object) -> str:
-    """JSON safe inside a <script> element (no '</' can close it)."""
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    """JSON safe inside a <script> element: ``<``, ``>`` and ``&`` as JSON escapes, so no text of a run (a
+    title, a segment's name) can close the element or open a comment (``<!--<script>``) that swallows the next."""
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
 def _cell_html(cell: object) -> str:

@@ -162,13 +162,17 @@ def stroke_use_fraction(lengths: Any, min_length: Any, max_length: Any, neutral_
 # ----------------------------------------------------------------------------- frames
 
 
-def frame_times(t: np.ndarray, frame_rate_hz: float = 50.0, max_frames: int = 5000) -> np.ndarray:
+def frame_times(
+    t: np.ndarray, frame_rate_hz: float = 50.0, max_frames: int = 5000, *, repeat_samples: bool = False
+) -> np.ndarray:
     """Evenly spaced frame times from ``t[0]`` to ``t[-1]`` (both included), ~``frame_rate_hz``, ≤ ``max_frames``.
 
     The spacing is the run's duration over a whole number of intervals, the
     nearest to ``1 / frame_rate_hz`` (or wider when ``max_frames`` caps it, or
     the run has fewer samples than that: never more frames than samples, so the
-    frames of an evenly sampled run never repeat a sample).
+    frames of an evenly sampled run never repeat a sample).  ``repeat_samples``
+    lifts that cap, for a video whose frames must keep time (slow motion shows
+    a sample in several frames).
 
     Examples
     --------
@@ -183,7 +187,8 @@ def frame_times(t: np.ndarray, frame_rate_hz: float = 50.0, max_frames: int = 50
     duration = float(t[-1] - t[0])
     if duration <= 0 or max_frames == 1:
         return t[:1].copy()
-    n = int(np.clip(round(duration * frame_rate_hz) + 1, 2, min(max_frames, t.size)))
+    cap = max_frames if repeat_samples else min(max_frames, t.size)
+    n = int(np.clip(round(duration * frame_rate_hz) + 1, 2, cap))
     return np.linspace(t[0], t[-1], n)
 
 
@@ -382,6 +387,7 @@ def build_scene(
     *,
     frame_rate_hz: float = 50.0,
     max_frames: int = 5000,
+    repeat_samples: bool = False,
 ) -> dict:
     """The SCENE of a run's motion: geometry, cameras, channels and frames (module docstring).
 
@@ -389,7 +395,7 @@ def build_scene(
     ----------
     motion : a Stewart rig's poses or the rotary rig's angles over time.
     attitude : the vehicle's attitude, added as ``frames["attitude"]`` at the frame times.
-    frame_rate_hz, max_frames : frame spacing and cap (:func:`frame_times`).
+    frame_rate_hz, max_frames, repeat_samples : frame spacing and cap (:func:`frame_times`).
 
     Returns
     -------
@@ -397,7 +403,7 @@ def build_scene(
         Plain JSON (strings, numbers, lists, dicts); arrays as :func:`typed` specs.
     """
     t = np.asarray(motion.t, dtype=float)
-    times = frame_times(t, frame_rate_hz, max_frames)
+    times = frame_times(t, frame_rate_hz, max_frames, repeat_samples=repeat_samples)
     idx = frame_indices(t, times)
     if isinstance(motion, RigMotion):
         scene = _stewart_scene(motion, times, idx)

@@ -395,7 +395,10 @@ def write_video(
     frames = video_frame_count(float(t[-1] - t[0]) if t.size else 0.0, fps, speed)
     if frames > MAX_FRAMES:
         raise ConfigError(f"speed: {frames} frames is more than {MAX_FRAMES}; raise `speed` or lower `fps`")
-    scene = build_scene(content.motion, content.attitude, frame_rate_hz=fps / speed, max_frames=frames + 1)
+    # Slow motion repeats samples: every video frame keeps time, whatever the run's sample rate.
+    scene = build_scene(
+        content.motion, content.attitude, frame_rate_hz=fps / speed, max_frames=frames + 1, repeat_samples=True
+    )
     if isinstance(content.motion, RigMotion) and "neutral_pose" not in scene:
         # Magnify about the rig's neutral (not the first frame, which need not be neutral).
         scene["neutral_pose"] = [[*np.eye(3).ravel(), *np.asarray(content.motion.rig.neutral_position, dtype=float)]]

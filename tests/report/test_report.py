@@ -443,3 +443,14 @@ def test_perceived_cues_and_false_cue_shading_in_headless_chromium(report, tmp_p
     inside = image[y0 + 2 : y0 + h - 2, x0 + 1 : x0 + w - 1].reshape(-1, 3)
     pink = np.abs(inside - np.array([246, 221, 221])).max(axis=1) <= 6
     assert pink.mean() > 0.5, f"only {pink.mean():.0%} of the first false-cue rectangle is shaded"
+
+
+def test_run_text_cannot_break_out_of_the_embedded_json():
+    """A run's text inside the page's JSON (a title, a series name) can neither close its <script> nor open
+    the HTML comment (``<!--<script>``) that would swallow the scripts after it."""
+    from motionbase.report.render import _json_for_script
+
+    nasty = "<!--<script></script> & -->"
+    text = _json_for_script({"name": nasty})
+    assert not set("<>&") & set(text)
+    assert json.loads(text) == {"name": nasty}

@@ -14,6 +14,7 @@ from motionbase.report.content import RigMotion, RotaryMotion, VehicleAttitude
 from motionbase.report.scene import (
     build_scene,
     decode_typed,
+    frame_indices,
     frame_times,
     rotary_frame,
     rotary_scene_geometry,
@@ -300,3 +301,11 @@ def test_rotary_geometry_is_static():
     assert len(rotors) == 2 and all(ln["closed"] for ln in rotors)
     with pytest.raises(ValueError):
         rotary_scene_geometry([0.1, 0, 0], [0.0, 1, 1])
+
+
+def test_frames_never_outnumber_samples_unless_a_video_must_keep_time():
+    t = np.linspace(0.0, 1.0, 11)  # 10 Hz
+    assert len(frame_times(t, frame_rate_hz=100.0)) == 11  # the page: every sample once
+    slow = frame_times(t, frame_rate_hz=100.0, repeat_samples=True)  # a video at 10x slow motion
+    assert len(slow) == 101 and np.allclose(np.diff(slow), 0.01)
+    assert np.array_equal(np.unique(frame_indices(t, slow)), np.arange(11))
