@@ -235,9 +235,10 @@ def main() -> None:
             elif "peer on" not in marks and "peer on" in said:
                 marks["peer on"] = Mark(stats, t)
             elif "peer on" in marks and "peer off" not in marks:
-                peer_clients[0] = max(peer_clients[0], clients)
-                if "peer off" in said:
+                if "peer off" in said:  # (a page counted now may be the dashboard, opened since)
                     marks["peer off"] = Mark(stats, t)
+                else:
+                    peer_clients[0] = max(peer_clients[0], clients)
             elif "peer off" in marks and "connected" not in marks and clients > 0:
                 marks["connected"] = Mark(stats, t)
             elif "connected" in marks and "left" not in marks and clients == 0:

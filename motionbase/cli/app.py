@@ -754,8 +754,10 @@ def _is_usage_error(err: BaseException) -> bool:
 
 def main() -> None:  # pragma: no cover - console entry point
     """Run the CLI; a wrong argument or option is one ``error:`` line and exit code 2 too."""
+    from motionbase.cli.live import with_dashboard_default  # registered by now (motionbase.cli imports it)
+
     try:
-        code = app(standalone_mode=False)
+        code = app(args=with_dashboard_default(sys.argv[1:]), standalone_mode=False)
     except typer.Abort:
         _error_line("aborted")
         code = 130

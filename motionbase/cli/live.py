@@ -32,6 +32,29 @@ INTERRUPTED_EXIT = 130
 DEFAULT_DASHBOARD = "127.0.0.1:8765"
 
 
+def with_dashboard_default(argv: list[str]) -> list[str]:
+    """``argv`` with :data:`DEFAULT_DASHBOARD` after a bare ``--dashboard`` (the last word, or followed by an
+    option): Click has no optional option values, so :func:`motionbase.cli.app.main` rewrites the words first.
+
+    Examples
+    --------
+    >>> with_dashboard_default(["drive", "--dashboard"])
+    ['drive', '--dashboard', '127.0.0.1:8765']
+    >>> with_dashboard_default(["drive", "--dashboard", "--rate", "50", "--dashboard", ":0"])
+    ['drive', '--dashboard', '127.0.0.1:8765', '--rate', '50', '--dashboard', ':0']
+    >>> with_dashboard_default(["drive", "--", "--dashboard"])
+    ['drive', '--', '--dashboard']
+    """
+    out: list[str] = []
+    for i, word in enumerate(argv):
+        if word == "--":
+            return out + argv[i:]
+        out.append(word)
+        if word == "--dashboard" and (i + 1 == len(argv) or argv[i + 1].startswith("-")):
+            out.append(DEFAULT_DASHBOARD)
+    return out
+
+
 def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -101,11 +124,11 @@ def drive_command(
         Optional[str],
         typer.Option(
             "--dashboard",
-            is_flag=False,
-            flag_value=DEFAULT_DASHBOARD,
             metavar="[HOST:PORT]",
             help=f"Serve a live dashboard (the rig in 3D, stroke use, telemetry, loop, Pause/Park/E-stop) on "
-            f"HOST:PORT (alone: {DEFAULT_DASHBOARD}; port 0: any free port); open the URL it prints, with its token.",
+            f"HOST:PORT (alone: {DEFAULT_DASHBOARD}; port 0: any free port); open the URL it prints, with its token. "
+            "The state stream and the commands need the token; the page itself and the rig's geometry do not "
+            "(with a non-loopback HOST, anyone on that network can load those).",
         ),
     ] = None,
 ) -> None:

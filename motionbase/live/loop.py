@@ -288,7 +288,7 @@ def drive(
     on_event : optional callable(message) told what the loop decided (a second interrupt, a fault).
     clock : the loop's clock (s).
     monitor : optional live dashboard (:class:`~motionbase.live.dashboard.snapshot.SnapshotWriter`): each tick
-        ``monitor.poll()`` (one read of shared memory) may return a command -- ``"pause"``/``"resume"`` (the
+        ``monitor.poll()`` (two reads of shared memory) may return a command -- ``"pause"``/``"resume"`` (the
         stage is ticked as paused: the safety stage HOLDs, and still fades when telemetry stops), ``"park"``
         (exit reason :data:`MONITOR_PARK_REASON`) or ``"estop"`` (as a second interrupt; exit reason
         :data:`MONITOR_ESTOP_REASON`); every ``monitor.interval_s`` of loop time, and once at the end,

@@ -359,3 +359,221 @@ def _level_flight(seconds: float):
     f, z = np.zeros((len(t), 3)), np.zeros((len(t), 3))
     f[:, 2] = -STANDARD_GRAVITY
     return VehicleMotion(t, f, z, z, z)
+
+
+# ----------------------------------------------------------------------------- review fixes
+
+
+def test_the_estop_latch_outlives_a_later_command_word(block):
+    """E-stop then Pause before the loop's first poll: the latch makes the loop see the E-stop (the word says
+    pause, last one wins there), once; the pause after it is still returned."""
+    layout, writer, reader = block
+    assert layout.estop not in (layout.command, layout.clients) and layout.estop < layout.floats
+    reader.latch_estop()
+    reader.send_command("pause")
+    assert writer.poll() == "estop"
+    assert writer.poll() == "pause" and writer.poll() is None
+
+
+def test_a_block_without_a_snapshot_yet_is_not_read_as_zeros(block):
+    layout, writer, reader = block
+    d = sn.snapshot_dict(*reader.read())
+    assert d["seq"] == 0 and d["mode"] is None and d["t"] is None
+    assert d["telemetry"]["packet_age_ms"] is None and d["telemetry"]["received"] is None
+    assert d["loop"]["ticks"] is None and d["values"] == [None] * N
+    json.dumps(d)
+
+
+def _ws_messages(board, first: str | None, count: int, timeout: float = 10.0) -> tuple[list, int | None]:
+    """Connect to ``/ws``, send ``first`` (if any), read up to ``count`` messages; (texts, close code)."""
+    import asyncio
+
+    import aiohttp
+
+    async def go():
+        texts: list[str] = []
+        async with aiohttp.ClientSession() as s, s.ws_connect(f"http://127.0.0.1:{board.port}/ws") as ws:
+            if first is not None:
+                await ws.send_str(first)
+            while len(texts) < count:
+                msg = await ws.receive(timeout=timeout)
+                if msg.type != aiohttp.WSMsgType.TEXT:
+                    break
+                texts.append(msg.data)
+            return texts, ws.close_code
+
+    return asyncio.run(go())
+
+
+@pytest.mark.slow
+def test_the_state_stream_needs_the_token_as_its_first_message(board):
+    for first in (None, json.dumps({"token": "wrong"}), board.token, json.dumps({"token": board.token[:-1]})):
+        texts, code = _ws_messages(board, first, 1, timeout=15.0)
+        assert texts == [] and code == 4403, (first, texts, code)
+    texts, _ = _ws_messages(board, json.dumps({"token": board.token}), 3)
+    assert len(texts) == 3
+
+
+@pytest.mark.slow
+def test_before_the_loop_starts_the_state_says_starting_with_no_pose_error_or_packet_age(board):
+    texts, _ = _ws_messages(board, json.dumps({"token": board.token}), 2)
+    state = json.loads(texts[-1])
+    assert not state["started"] and state["mode"] is None and state["frame"] is None
+    assert state["pose_error"] is None, state["pose_error"]
+    assert state["telemetry"]["packet_age_ms"] is None and state["loop"]["ticks"] is None
+    assert state["pose"] is not None and all(v is not None for v in state["pose"])  # the neutral pose, solved
+
+
+@pytest.mark.slow
+def test_an_estop_is_never_lost_to_a_later_pause_or_a_burst_of_commands(tmp_path):
+    """E-stop before the loop's first tick, then a 429-level burst of Pause/Resume, then E-stop again: both
+    E-stops are accepted (no 429, no wait on the command lock) and the loop, started afterwards, e-stops."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from motionbase.live.sinks import open_sink
+    from motionbase.live.sources import ReplaySource
+
+    stage, rig = _stage(200.0)
+    with start_dashboard(stage, rig, "127.0.0.1", 0, rate_hz=200.0) as b:
+        status, _, body = command(b, "estop", b.token, Origin=b.origin)
+        assert status == 200 and body["ok"], body
+        with ThreadPoolExecutor(30) as pool:
+            futures = [pool.submit(command, b, ("pause", "resume")[i % 2], b.token) for i in range(30)]
+            time.sleep(0.05)  # the burst has emptied the bucket and holds the command lock
+            t0 = time.monotonic()
+            status, _, body = command(b, "estop", b.token)
+            estop_s = time.monotonic() - t0
+            statuses = [f.result()[0] for f in futures]
+        print("burst:", statuses, f"e-stop answered in {estop_s:.2f} s")
+        assert statuses.count(429) > 0  # the burst was rate-limited ...
+        assert status == 200 and body["ok"]  # ... the E-stop was not,
+        assert estop_s < 1.0 + 1.5  # nor queued behind the accepted ones (each waits 1 s for an acknowledgement)
+        time.sleep(0.5)
+        assert command(b, "pause", b.token)[0] == 200  # the last word written says pause
+        stats = drive(stage, ReplaySource(_level_flight(30.0)), open_sink(f"file:{tmp_path / 'd.csv'}", rig),
+                      rate_hz=200.0, duration_s=20.0, monitor=b.monitor)  # fmt: skip
+    assert stats.estopped and stats.exit_reason == MONITOR_ESTOP_REASON, stats.exit_reason
+
+
+@pytest.mark.slow
+def test_close_kills_a_stopped_server_instead_of_leaving_it_for_exit_to_join():
+    import os
+    import signal
+
+    stage, rig = _stage()
+    b = start_dashboard(stage, rig, "127.0.0.1", 0, rate_hz=200.0)
+    pid = b.process.pid
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        closer = threading.Thread(target=b.close)
+        closer.start()
+        closer.join(timeout=20)
+        assert not closer.is_alive()
+        assert not b.process.is_alive()  # else Python's exit would join the (daemon) process for ever
+    finally:
+        if b.process.is_alive():
+            os.kill(pid, signal.SIGKILL)
+            os.kill(pid, signal.SIGCONT)
+
+
+def test_a_bare_dashboard_option_gets_the_default_address():
+    from motionbase.cli.live import DEFAULT_DASHBOARD, with_dashboard_default
+
+    assert with_dashboard_default(["drive", "--dashboard"]) == ["drive", "--dashboard", DEFAULT_DASHBOARD]
+    assert with_dashboard_default(["drive", "--dashboard", "--rate", "5"]) == [
+        "drive", "--dashboard", DEFAULT_DASHBOARD, "--rate", "5"]  # fmt: skip
+    assert with_dashboard_default(["drive", "--dashboard", ":0"]) == ["drive", "--dashboard", ":0"]
+    assert with_dashboard_default(["drive", "--rate", "5"]) == ["drive", "--rate", "5"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where", ["last", "before another option"])
+def test_drive_with_a_bare_dashboard_listens_on_the_default_address(tmp_path, where):
+    """The default port held here: both spellings fail with the default address in use, naming it (had the
+    option swallowed ``--sink``, or wanted a value, the error would be another one)."""
+    import contextlib
+    import socket
+    import subprocess
+
+    from motionbase.cli.live import DEFAULT_DASHBOARD
+    from motionbase.vehicle.logfile import write_motion
+
+    host, port = parse_address(DEFAULT_DASHBOARD)
+    log = write_motion(_level_flight(5.0), tmp_path / "m.csv")
+    out = tmp_path / "drive.csv"
+    tail = ["--sink", f"file:{out}", "--dashboard"]
+    if where != "last":
+        tail = ["--dashboard", "--sink", f"file:{out}"]
+    with contextlib.ExitStack() as stack:
+        try:
+            stack.enter_context(socket.create_server((host, port)))
+        except OSError:
+            pass  # in use already: as good
+        proc = subprocess.run([sys.executable, "-m", "motionbase.cli", "drive", "--source", f"replay:{log}", *tail],
+                              capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (
+        f"error: --dashboard: {host}:{port} is in use; choose another port (0: any free one)"
+    ), proc.stderr
+
+
+@pytest.mark.slow
+def test_ctrl_c_parks_and_the_dashboard_stays_up_with_its_estop(tmp_path):
+    """SIGINT to drive's process group (as a terminal sends it): the server ignores it, so during the park the
+    page keeps receiving states and an E-stop is accepted; no traceback anywhere."""
+    import asyncio
+    import os
+    import re
+    import signal
+    import subprocess
+
+    import aiohttp
+
+    from motionbase.vehicle.logfile import write_motion
+
+    log = write_motion(_level_flight(120.0), tmp_path / "m.csv")
+    stats_path = tmp_path / "stats.json"
+    args = ["drive", "--source", f"replay:{log}", "--sink", f"file:{tmp_path / 'd.csv'}", "--rate", "200",
+            "--stats", str(stats_path), "--dashboard", "127.0.0.1:0"]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    try:
+        line = proc.stdout.readline()
+        m = re.match(r"dashboard: (http://127\.0\.0\.1:\d+/)#token=([\w-]+)$", line.strip())
+        assert m, (line, proc.communicate(timeout=60))
+        base, token = m.groups()
+
+        async def scenario():
+            modes_after: list[str] = []
+            answer = None
+            async with aiohttp.ClientSession() as s, s.ws_connect(base + "ws") as ws:
+                await ws.send_str(json.dumps({"token": token}))
+                while True:
+                    state = json.loads(await ws.receive_str(timeout=120))
+                    if state["started"] and state["mode"] == "running" and state["t"] > 1.0:
+                        break
+                os.killpg(proc.pid, signal.SIGINT)  # once
+                while True:
+                    msg = await ws.receive(timeout=30)
+                    if msg.type != aiohttp.WSMsgType.TEXT:
+                        break
+                    state = json.loads(msg.data)
+                    modes_after.append(state["mode"])
+                    if answer is None and state["mode"] in ("parking", "parked") and len(modes_after) >= 5:
+                        async with s.post(base + "api/command", json={"command": "estop"},
+                                          headers={"X-Motionbase-Token": token}) as r:  # fmt: skip
+                            answer = (r.status, await r.json())
+            return modes_after, answer
+
+        modes_after, answer = asyncio.run(scenario())
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    print(stdout, stderr, modes_after[:3], modes_after[-3:], answer)
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert modes_after.count("parking") >= 5, modes_after
+    stats = json.loads(stats_path.read_text())
+    assert answer is not None
+    assert (answer[0] == 200 and answer[1]["acknowledged"]) or stats["estopped"], (answer, stats["exit_reason"])

@@ -6,9 +6,9 @@ the safety mode and Pause / Park / E-stop, in a browser, while the loop runs.
     loop process                                  dashboard process (spawned, its own GIL)
     ────────────                                  ─────────────────────────────────────────
     drive(..., monitor=Dashboard)                 aiohttp on HOST:PORT
-      every tick:  monitor.poll()  ── 1 read ──┐    GET /            dashboard.html (+ /static/*.js, css)
+      every tick:  monitor.poll()  ─ 2 reads ─┐    GET /            dashboard.html (+ /static/*.js, css)
       every 1/30 s: monitor.publish() ─ seqlock ┼─→  GET /scene.json  the rig's static scene geometry
-                        shared memory          │    WS  /ws          JSON state at 30 Hz (pose from FK)
+                        shared memory          │    WS  /ws          token first, then JSON state at 30 Hz
                                                └──  POST /api/command  token + Origin + Host checked
 
 - :mod:`~motionbase.live.dashboard.snapshot`: the shared-memory layout, the loop's writer (a seqlock, a few

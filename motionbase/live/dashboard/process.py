@@ -98,7 +98,8 @@ class Dashboard:
         return SnapshotReader(self._shm, self.layout)
 
     def close(self) -> None:
-        """Tell the server to send the final state and stop; end it if it does not; free the shared block."""
+        """Tell the server to send the final state and stop; terminate it if it does not, kill it if that fails too
+        (a stopped process ignores SIGTERM until continued); free the shared block."""
         if self._closed:
             return
         self._closed = True
@@ -110,6 +111,9 @@ class Dashboard:
             self.process.join(STOP_TIMEOUT_S)
             if self.process.is_alive():
                 self.process.terminate()
+                self.process.join(STOP_TIMEOUT_S)
+            if self.process.is_alive():  # stopped (SIGSTOP) or stuck: SIGTERM waits; at exit Python would join it
+                self.process.kill()
                 self.process.join(STOP_TIMEOUT_S)
         finally:
             self._conn.close()

@@ -9,18 +9,25 @@ Routes:
 - ``GET /scene.json``: the rig's static scene (:func:`motionbase.report.scene.stewart_scene_geometry` or
   :func:`~motionbase.report.scene.rotary_scene_geometry`) and the run's facts (rig, rate, channel names).
 - ``GET /ws``: a websocket streaming the state (:meth:`StateBuilder.state`) at :data:`STREAM_HZ`; each page is
-  sent the newest state (a slow page skips states, it never queues them).
+  sent the newest state (a slow page skips states, it never queues them).  Its first message must be the run's
+  token, ``{"token": "…"}`` (not in the URL, which servers and proxies log), within :data:`WS_AUTH_TIMEOUT_S`;
+  until then nothing is sent, and a wrong one closes the socket (code 4403).
 - ``POST /api/command`` ``{"command": "pause" | "resume" | "park" | "estop"}``: written into the command word of
-  the shared block (:mod:`~motionbase.live.dashboard.snapshot`); answered once the loop acknowledged it.
+  the shared block (:mod:`~motionbase.live.dashboard.snapshot`); answered once the loop acknowledged it.  An
+  E-stop sets the block's E-stop latch instead (never cleared), outside the rate limit and the command lock, so
+  no burst of other commands can delay or overwrite it.
 
-**Who may command the rig.**  Every request must carry a ``Host`` that is ``localhost`` or an IP literal with
-the bound port: a DNS-rebinding attack reaches the server under the attacker's *domain name*, so it is refused
-on every route.  A command needs the run's token in the ``X-Motionbase-Token`` header (compared in constant
-time); the token is printed on the terminal, in the URL's fragment (``#token=…``), which a browser never sends
-in a request line or a ``Referer``.  An ``Origin`` header, when present (a browser always sends one on a POST
-and a websocket handshake), must be the dashboard's own.  No CORS header is ever sent, so a page of another
-origin can neither read an answer nor send the custom header (its preflight fails, and a ``no-cors`` request
-cannot carry it).  Commands are rate-limited (:data:`COMMAND_RATE_HZ`).  The page may not be framed
+**Who may command the rig, and who may watch it.**  Every request must carry a ``Host`` that is ``localhost`` or
+an IP literal with the bound port: a DNS-rebinding attack reaches the server under the attacker's *domain name*,
+so it is refused on every route.  A command needs the run's token in the ``X-Motionbase-Token`` header
+(compared in constant time), and so does the state stream (the websocket's first message); the token is printed
+on the terminal, in the URL's fragment (``#token=…``), which a browser never sends in a request line or a
+``Referer``.  An ``Origin`` header, when present (a browser always sends one on a POST and a websocket
+handshake), must be the dashboard's own.  No CORS header is ever sent, so a page of another origin can neither
+read an answer nor send the custom header (its preflight fails, and a ``no-cors`` request cannot carry it).
+Only the page, its static files and ``/scene.json`` (the rig's geometry) are served without the token: with a
+non-loopback bind anyone on that network can load those, but sees no state and commands nothing.  Commands
+other than E-stop are rate-limited (:data:`COMMAND_RATE_HZ`).  The page may not be framed
 (``frame-ancestors 'none'``), so another page cannot overlay it and steer a user's click onto E-stop.
 """
 
@@ -32,6 +39,7 @@ import ipaddress
 import json
 import math
 import os
+import signal
 import socket
 import time
 from collections import deque
@@ -55,6 +63,8 @@ STREAM_HZ = 30.0
 COMMAND_RATE_HZ, COMMAND_BURST = 20.0, 5
 #: How long a command's answer waits for the loop's acknowledgement, s.
 ACK_TIMEOUT_S = 1.0
+#: How long a websocket may take to send the token, s.
+WS_AUTH_TIMEOUT_S = 10.0
 #: Pages streamed to at once (the server's work is bounded whatever connects).
 MAX_CLIENTS = 8
 #: The header carrying the run's token.
@@ -138,8 +148,23 @@ def _refuse(status: int, message: str) -> web.Response:
 
 
 def _token_ok(request: web.Request, token: str) -> bool:
-    given = request.headers.get(TOKEN_HEADER, "")
+    return _same_token(request.headers.get(TOKEN_HEADER, ""), token)
+
+
+def _same_token(given: str, token: str) -> bool:
     return hmac.compare_digest(given.encode("utf-8", "replace"), token.encode("utf-8"))
+
+
+def _ws_token(msg: Any) -> str:
+    """The token in a websocket's first message ``{"token": "…"}`` ("" if it is not that)."""
+    if msg.type != WSMsgType.TEXT:
+        return ""
+    try:
+        body = json.loads(msg.data)
+    except ValueError:
+        return ""
+    token = body.get("token") if isinstance(body, dict) else None
+    return token if isinstance(token, str) else ""
 
 
 class _Bucket:
@@ -236,8 +261,8 @@ class StateBuilder:
         """The JSON state of one snapshot (``started`` False until the loop published its first)."""
         snap = snapshot_dict(data, reason)
         snap["started"] = snap["seq"] > 0
-        values = np.asarray(snap["values"], dtype=float)
         if snap["started"]:
+            values = np.asarray(snap["values"], dtype=float)
             snap["frame"] = self.frame(values)
             snap["use"] = snap["frame"]["use"]
             snap["telemetry"]["rate_hz"] = self.telemetry_rate(snap["t"], snap["telemetry"]["samples_used"])
@@ -340,6 +365,17 @@ async def _websocket(request: web.Request) -> web.StreamResponse:
         return _refuse(503, f"at most {MAX_CLIENTS} pages at once")
     ws = web.WebSocketResponse(max_msg_size=4096, compress=False)
     await ws.prepare(request)
+    try:  # the token first (nothing is sent before it)
+        first = await ws.receive(timeout=WS_AUTH_TIMEOUT_S)
+    except TimeoutError:
+        first = None
+    if first is None or not _same_token(_ws_token(first), request.app["config"].token):
+        request.app["counts"]["refused"] += 1
+        await ws.close(code=4403, message=b"the first message must be the run's token")
+        return ws
+    if len(hub.sockets) >= MAX_CLIENTS:
+        await ws.close(code=1013, message=f"at most {MAX_CLIENTS} pages at once".encode())
+        return ws
     hub.sockets.add(ws)
     request.app["reader"].set_clients(len(hub.sockets))
     sender = asyncio.create_task(_send_states(ws, hub))
@@ -377,9 +413,6 @@ async def _command(request: web.Request) -> web.Response:
     if not _token_ok(request, config.token):
         counts["refused"] += 1
         return _refuse(403, f"missing or wrong {TOKEN_HEADER} (the token printed on the terminal)")
-    if not app["bucket"].take():
-        counts["refused"] += 1
-        return _refuse(429, f"at most {COMMAND_RATE_HZ:g} commands per second")
     try:
         body = json.loads(await request.text())
         name = body["command"]
@@ -390,11 +423,31 @@ async def _command(request: web.Request) -> web.Response:
     if app["hub"].ended:
         return _refuse(409, "the run has ended")
     reader: SnapshotReader = app["reader"]
+    if name == "estop":  # the latch: no rate limit, no lock, nothing can overwrite it
+        reader.latch_estop()
+        counts["commands"] += 1
+        return web.json_response({"ok": True, "command": name, "seq": None, "acknowledged": await _estopped(reader)})
+    if not app["bucket"].take():
+        counts["refused"] += 1
+        return _refuse(429, f"at most {COMMAND_RATE_HZ:g} commands per second")
     async with app["command_lock"]:  # one at a time: a command is never overwritten before the loop saw it
         seq = reader.send_command(name)
         counts["commands"] += 1
         acknowledged = await _acknowledged(reader, seq)
     return web.json_response({"ok": True, "command": name, "seq": seq, "acknowledged": acknowledged})
+
+
+async def _estopped(reader: SnapshotReader) -> bool:
+    """Did the loop e-stop within :data:`ACK_TIMEOUT_S` (its snapshot says so)?"""
+    from motionbase.live.dashboard.snapshot import ENDED, ESTOPPED
+
+    deadline = time.monotonic() + ACK_TIMEOUT_S
+    while time.monotonic() < deadline:
+        got = reader.read()
+        if got is not None and (got[0][ESTOPPED] or got[0][ENDED]):
+            return bool(got[0][ESTOPPED])
+        await asyncio.sleep(0.005)
+    return False
 
 
 async def _acknowledged(reader: SnapshotReader, seq: int) -> bool:
@@ -446,7 +499,8 @@ async def _main(config: ServerConfig, sock: socket.socket, conn: Connection, rea
     app = make_app(config, reader, builder)
     if config.kind == "stewart":
         got = reader.read()
-        builder.frame(np.asarray(config.rig.neutral_lengths if got is None else got[0][-config.n :], dtype=float))
+        started = got is not None and got[0][0] > 0  # SEQ 0: no snapshot yet (zero lengths are no pose)
+        builder.frame(np.asarray(got[0][-config.n :] if started else config.rig.neutral_lengths, dtype=float))
     runner = web.AppRunner(app, handle_signals=False, access_log=None)
     await runner.setup()
     await web.SockSite(runner, sock).start()
@@ -469,7 +523,12 @@ async def _main(config: ServerConfig, sock: socket.socket, conn: Connection, rea
 def serve(sock: socket.socket, config: ServerConfig, conn: Connection) -> None:
     """The dashboard process: attach to the shared block, serve on ``sock`` (bound by the parent) until the
     parent says stop (or goes away); ``conn`` gets ``"ready"`` once the server accepts connections, or the
-    error that stopped it."""
+    error that stopped it.
+
+    SIGINT is ignored: a Ctrl-C at the terminal reaches the whole process group, and the page (and its E-stop)
+    must stay up while the loop parks; the server ends when the parent says stop or its pipe closes.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # before asyncio.run (which then installs no handler of its own)
     try:
         os.nice(10)  # on a small machine the loop comes first
     except OSError:

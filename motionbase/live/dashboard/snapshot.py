@@ -11,13 +11,15 @@ One :class:`multiprocessing.shared_memory.SharedMemory` block holds three region
    after the float slots, inside the same seqlock, and is written once, with the last snapshot.
 2. **The server's words** (own cache line, written by the dashboard process only): ``command`` — the last
    command as one float64 ``seq · 8 + code`` (:data:`COMMANDS`), so the loop reads one number per tick and a
-   single aligned 8-byte store makes it atomic — and ``clients``, the number of connected pages.
+   single aligned 8-byte store makes it atomic; ``clients``, the number of connected pages; and ``estop``, the
+   E-stop *latch*: the server sets it to 1 and never clears it, the loop reads it every tick (a second read),
+   so an E-stop is never overwritten by a later command word (last one wins there) nor queued behind one.
 3. The exit reason bytes (region 1's tail, see above).
 
 A torn snapshot could only ever mislead the *display*: the loop reads nothing from the snapshot, and the
-only thing it reads from the server is the command word.  The ordering the seqlock needs (the counter's
-store before the slots', the slots' before the counter's) is the x86-64 memory model's; on a weakly ordered
-CPU a reader could in principle keep a torn copy, which would be redrawn 1/30 s later.
+only things it reads from the server are the command word and the E-stop latch.  The ordering the seqlock
+needs (the counter's store before the slots', the slots' before the counter's) is the x86-64 memory model's;
+on a weakly ordered CPU a reader could in principle keep a torn copy, which would be redrawn 1/30 s later.
 
 Slots (index in the float64 array): ``SEQ`` counter; ``T`` loop time since its first tick, s; ``MODE`` index
 into :data:`motionbase.live.safety.MODE_NAMES`; ``FLAGS`` the safety flag bits of the tick; ``PAUSED`` the
@@ -108,6 +110,11 @@ class Layout:
         return self.command + 1
 
     @property
+    def estop(self) -> int:
+        """The E-stop latch (0, or 1 once the page sent E-stop), written by the server, never cleared."""
+        return self.command + 2
+
+    @property
     def floats(self) -> int:
         return self.command + _CACHE_LINE_FLOATS
 
@@ -146,7 +153,7 @@ def _buffer(shm: SharedMemory) -> memoryview:
 
 
 class SnapshotWriter:
-    """The loop's side: :meth:`poll` each tick (one read), :meth:`publish` at the display rate (a few µs).
+    """The loop's side: :meth:`poll` each tick (two reads), :meth:`publish` at the display rate (a few µs).
 
     This is what :func:`motionbase.live.loop.drive` takes as ``monitor``.
     """
@@ -159,8 +166,12 @@ class SnapshotWriter:
         self._words = buf.cast("d")
         self._setpoints = np.ndarray((layout.n,), dtype=np.float64, buffer=buf, offset=8 * N_SCALARS)
         self._reason = buf[layout.reason_offset : layout.reason_offset + REASON_BYTES]
-        self._command = layout.command
-        self._last_word = self._words[self._command]  # a command written before the loop began is not acted on
+        self._command, self._estop = layout.command, layout.estop
+        # The word when the block was created (zero: the server cannot have written yet); any command sent after
+        # this, even before the loop's first tick, is returned by the first poll (only the newest, though: the
+        # E-stop latch is what makes an E-stop sent before a Pause still count).
+        self._last_word = self._words[self._command]
+        self._estop_seen = False
         self._ack = decode_command(self._last_word)[0]
         self._seq = int(self._words[SEQ]) & ~1
         self._quantiles_due = -math.inf
@@ -169,8 +180,12 @@ class SnapshotWriter:
 
     def poll(self) -> str | None:
         """The command the page sent since the last call (``"pause"``, ``"resume"``, ``"park"``, ``"estop"``),
-        or None; each command is returned once and acknowledged in the next snapshot."""
+        or None; each command is returned once and acknowledged in the next snapshot.  The E-stop latch comes
+        first: once set, ``"estop"`` is returned (once) whatever the command word says."""
         try:
+            if self._words[self._estop] and not self._estop_seen:
+                self._estop_seen = True
+                return "estop"
             word = self._words[self._command]
         except ValueError:  # the block was released: no dashboard, no command
             return None
@@ -285,6 +300,10 @@ class SnapshotReader:
         self._words[self.layout.command] = encode_command(seq, name)
         return seq
 
+    def latch_estop(self) -> None:
+        """Set the E-stop latch (one 8-byte store; never cleared): the loop e-stops at its next tick."""
+        self._words[self.layout.estop] = 1.0
+
     def set_clients(self, count: int) -> None:
         self._words[self.layout.clients] = count
 
@@ -302,13 +321,29 @@ def _finite(x: float, scale: float = 1.0) -> float | None:
     return float(x) * scale if math.isfinite(x) else None
 
 
+def _no_snapshot(n: int) -> dict:
+    """The state before the loop's first snapshot: every figure None (the page says "starting")."""
+    return {
+        "seq": 0, "t": None, "mode": None, "flags": [], "paused": False, "ended": False, "exit_reason": "",
+        "parked": False, "estopped": False, "ack": 0, "values": [None] * n,
+        "telemetry": {"samples_used": None, "implausible": None, "packet_age_ms": None,
+                      **{name: None for name in SOURCE_SLOTS}},
+        "loop": {name: None for name in ("ticks", "late", "missed", "period_max_ms", "jitter_p50_us",
+                                         "jitter_p99_us", "jitter_max_us")},
+    }  # fmt: skip
+
+
 def snapshot_dict(data: np.ndarray, reason: str) -> dict:
     """The snapshot as plain JSON (``None`` for what is not known yet): ``t`` s, ``mode``, ``flags``, ``paused``,
     ``ended``, ``exit_reason``, ``parked``, ``estopped``, ``ack``, ``values`` (the setpoints), ``telemetry``
     (``samples_used``, ``implausible``, ``packet_age_ms`` and the source counters), ``loop`` (``ticks``,
-    ``late``, ``missed``, ``period_max_ms``, ``jitter_p50_us``, ``jitter_p99_us``, ``jitter_max_us``)."""
+    ``late``, ``missed``, ``period_max_ms``, ``jitter_p50_us``, ``jitter_p99_us``, ``jitter_max_us``).
+
+    A block with ``SEQ`` 0 holds no snapshot yet: ``mode`` and the figures are None (not the zeros)."""
     flags = int(data[FLAGS])
     mode = int(data[MODE])
+    if data[SEQ] == 0:  # no snapshot yet (the block is all zeros): nothing is known, not "zero"
+        return _no_snapshot(len(data) - N_SCALARS)
     telemetry: dict[str, Any] = {
         "samples_used": int(data[SAMPLES_USED]),
         "implausible": int(data[IMPLAUSIBLE]),

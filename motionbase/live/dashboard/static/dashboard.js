@@ -4,7 +4,8 @@
  *
  * The run's token comes in the address's fragment (#token=…, printed on the terminal); it is kept in
  * sessionStorage and removed from the address bar, and sent only in the X-Motionbase-Token header of a
- * command.  States arrive over the websocket /ws (about 30 per second).
+ * command and as the first message on the websocket /ws (never in a URL), after which states arrive on it
+ * (about 30 per second).
  *
  * window.motionbaseDashboard (for tests and the curious): messages, lastState, connected, ended, view,
  * scene, commands (answers), rate() (messages per second over the last 2 s), command(name).
@@ -63,6 +64,10 @@
 
   function fmt(x, digits) {
     return x === null || x === undefined || !isFinite(x) ? "–" : Number(x).toFixed(digits);
+  }
+
+  function count(x) {
+    return x === null || x === undefined ? "–" : String(x);
   }
 
   function useColour(u) {
@@ -139,8 +144,8 @@
   function show(state) {
     var live = api.scene ? api.scene.live : null;
     var mode = $("mode");
-    mode.textContent = state.started ? state.mode : "waiting for the loop";
-    mode.className = "badge mode-" + (state.started ? state.mode : "unknown");
+    mode.textContent = state.started ? state.mode : "starting";
+    mode.className = "badge mode-" + (state.started ? state.mode : "starting");
     $("paused").hidden = !state.paused;
     $("pause").textContent = state.paused ? "Resume" : "Pause";
     $("clock").textContent = state.started ? "t = " + fmt(state.t, 1) + " s" : "";
@@ -162,21 +167,21 @@
     table("telemetry", [
       ["rate (samples used)", fmt(tm.rate_hz, 1) + " Hz"],
       ["last packet age", fmt(tm.packet_age_ms, 0) + " ms"],
-      ["samples used", tm.samples_used],
-      ["received / accepted", tm.received + " / " + tm.accepted],
-      ["malformed", tm.malformed],
-      ["implausible", tm.implausible],
-      ["rejected: filtered, unconfirmed", tm.filtered + ", " + tm.unconfirmed],
-      ["rejected: stale, out of order", tm.stale + ", " + tm.out_of_order],
+      ["samples used", count(tm.samples_used)],
+      ["received / accepted", count(tm.received) + " / " + count(tm.accepted)],
+      ["malformed", count(tm.malformed)],
+      ["implausible", count(tm.implausible)],
+      ["rejected: filtered, unconfirmed", count(tm.filtered) + ", " + count(tm.unconfirmed)],
+      ["rejected: stale, out of order", count(tm.stale) + ", " + count(tm.out_of_order)],
     ]);
     var lp = state.loop;
     table("loop", [
       ["rate", live ? live.rate_hz + " Hz" : "–"],
-      ["ticks", lp.ticks],
+      ["ticks", count(lp.ticks)],
       ["jitter p50 / p99", fmt(lp.jitter_p50_us, 0) + " / " + fmt(lp.jitter_p99_us, 0) + " µs"],
       ["jitter max", fmt(lp.jitter_max_us, 0) + " µs"],
       ["max period", fmt(lp.period_max_ms, 2) + " ms"],
-      ["late / missed ticks", lp.late + " / " + lp.missed],
+      ["late / missed ticks", count(lp.late) + " / " + count(lp.missed)],
       ["safety flags", state.flags.length ? state.flags.join(", ") : "none"],
       ["pages connected", state.server ? state.server.clients : "–"],
     ]);
@@ -197,6 +202,7 @@
   function connect() {
     var ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
     ws.onopen = function () {
+      ws.send(JSON.stringify({ token: api.token || "" })); // the server sends nothing before it
       api.connected = true;
       $("connection").textContent = "live";
       $("connection").className = "connection ok";
@@ -210,9 +216,14 @@
       while (api.times.length > 2 && now - api.times[0] > 2000) api.times.shift();
       show(state);
     };
-    ws.onclose = function () {
+    ws.onclose = function (ev) {
       api.connected = false;
       var c = $("connection");
+      if (ev.code === 4403) {
+        c.textContent = "no state without the token: open the address printed on the terminal";
+        c.className = "connection lost";
+        return;
+      }
       c.textContent = api.ended ? "run ended" : "connection lost; retrying…";
       c.className = "connection" + (api.ended ? "" : " lost");
       if (!api.ended) setTimeout(connect, 1000);
