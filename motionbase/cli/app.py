@@ -21,6 +21,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from motionbase.cli.argv import with_dashboard_default
 from motionbase.errors import ConfigError, MotionbaseError, UnreachableError
 from motionbase.hydraulic.plants import PlantKind
 from motionbase.io import check_writable_file, prepare_out_dir
@@ -754,8 +755,6 @@ def _is_usage_error(err: BaseException) -> bool:
 
 def main() -> None:  # pragma: no cover - console entry point
     """Run the CLI; a wrong argument or option is one ``error:`` line and exit code 2 too."""
-    from motionbase.cli.live import with_dashboard_default  # registered by now (motionbase.cli imports it)
-
     try:
         code = app(args=with_dashboard_default(sys.argv[1:]), standalone_mode=False)
     except typer.Abort:

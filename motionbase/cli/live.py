@@ -22,37 +22,13 @@ from motionbase.cli.app import (
     app,
     console,
 )
+from motionbase.cli.argv import DEFAULT_DASHBOARD
 from motionbase.errors import ConfigError
 
 #: The line ``drive`` prints when Ctrl-C (or SIGTERM) comes before its loop ran.
 STARTUP_INTERRUPT_LINE = "interrupted before the loop started; nothing was commanded"
 #: Exit code of a run stopped by the user before it started, or by a second interrupt (an e-stop).
 INTERRUPTED_EXIT = 130
-#: Where ``--dashboard`` alone listens (loopback only).
-DEFAULT_DASHBOARD = "127.0.0.1:8765"
-
-
-def with_dashboard_default(argv: list[str]) -> list[str]:
-    """``argv`` with :data:`DEFAULT_DASHBOARD` after a bare ``--dashboard`` (the last word, or followed by an
-    option): Click has no optional option values, so :func:`motionbase.cli.app.main` rewrites the words first.
-
-    Examples
-    --------
-    >>> with_dashboard_default(["drive", "--dashboard"])
-    ['drive', '--dashboard', '127.0.0.1:8765']
-    >>> with_dashboard_default(["drive", "--dashboard", "--rate", "50", "--dashboard", ":0"])
-    ['drive', '--dashboard', '127.0.0.1:8765', '--rate', '50', '--dashboard', ':0']
-    >>> with_dashboard_default(["drive", "--", "--dashboard"])
-    ['drive', '--', '--dashboard']
-    """
-    out: list[str] = []
-    for i, word in enumerate(argv):
-        if word == "--":
-            return out + argv[i:]
-        out.append(word)
-        if word == "--dashboard" and (i + 1 == len(argv) or argv[i + 1].startswith("-")):
-            out.append(DEFAULT_DASHBOARD)
-    return out
 
 
 def _raise_interrupt(signum, frame):

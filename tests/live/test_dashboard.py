@@ -477,7 +477,7 @@ def test_close_kills_a_stopped_server_instead_of_leaving_it_for_exit_to_join():
 
 
 def test_a_bare_dashboard_option_gets_the_default_address():
-    from motionbase.cli.live import DEFAULT_DASHBOARD, with_dashboard_default
+    from motionbase.cli.argv import DEFAULT_DASHBOARD, with_dashboard_default
 
     assert with_dashboard_default(["drive", "--dashboard"]) == ["drive", "--dashboard", DEFAULT_DASHBOARD]
     assert with_dashboard_default(["drive", "--dashboard", "--rate", "5"]) == [
