@@ -20,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from motionbase.cueing import quality as cq
-from motionbase.platform.rig import StewartRig
 from motionbase.report.content import Panel, Series
+
+# The stroke-use colour scale is the scene's (one scale for the page, the video and the dashboard).
+from motionbase.report.scene import BEYOND_LIMIT_COLOUR, USE_COLOURS
 
 __all__ = [
     "BEYOND_LIMIT_COLOUR",
@@ -32,7 +33,6 @@ __all__ = [
     "USE_COLOURS",
     "off_scale",
     "series_figure",
-    "stroke_use",
     "use_colour",
 ]
 
@@ -42,27 +42,6 @@ MAX_POINTS = 6000
 #: A panel's constant line (a limit) is drawn only when it lies within this many times the data's range
 #: of the data; farther, it would squash the data into a flat line, so the title names it instead.
 OFF_SCALE_FACTOR = 5.0
-
-#: Stroke use (fraction of the travel available on that side of neutral) → colour,
-#: green at neutral through yellow to red at the limit; beyond the limit is dark red.
-USE_COLOURS = ((0.0, (26, 152, 80)), (0.5, (254, 224, 139)), (0.8, (252, 141, 89)), (1.0, (215, 48, 39)))
-BEYOND_LIMIT_COLOUR = (127, 0, 0)
-
-
-# ----------------------------------------------------------------------------- stroke use
-
-
-def stroke_use(rig: StewartRig, lengths: np.ndarray) -> np.ndarray:
-    """Stroke use (N, 6) as a fraction of the travel available on each side of neutral.
-
-    The per-sample form of :func:`motionbase.cueing.quality.stroke_use_report`'s
-    definition (its peak over the run is the summary's ``peak_stroke_use_pct``).
-    """
-    lim = rig.limits
-    return (
-        np.array([cq.stroke_use(row[None, :], lim.min_length, lim.max_length, rig.neutral_lengths) for row in lengths])
-        / 100.0
-    )
 
 
 def _rgb(c: tuple[int, ...]) -> str:
