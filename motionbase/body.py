@@ -6,12 +6,13 @@ Shared by every rig kind (:mod:`motionbase.platform.rig`, :mod:`motionbase.rotar
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydantic import model_validator
+from pydantic import Field
 
-from motionbase.presets.schema import NonNegativeFloat, Spec, Vector3
+from motionbase.presets.schema import Spec, ranged
 
 
 def readonly(a: object) -> np.ndarray:
@@ -21,19 +22,24 @@ def readonly(a: object) -> np.ndarray:
     return arr
 
 
+# Ranges of a body's mass properties (with the reasons the errors show).
+Mass = Annotated[
+    float, ranged(0.0, 1e5, "kg", "100 t is beyond the largest simulator payloads (full-flight simulators carry ~15 t)")
+]
+# A 100 t body 10 m across has principal moments of about 1e7 kg m².
+Moment = Annotated[float, ranged(0.0, 1e7, "kg m²", "beyond a 100 t body 10 m across; a unit slip (g cm² or g for kg)")]
+Offset = Annotated[
+    float, ranged(-100.0, 100.0, "m", "a centre of mass 100 m from the platform is a unit slip (mm for m)")
+]
+
+
 class BodySpec(Spec):
     """``[platform]`` / ``[payload]`` tables: mass, kg; principal moments about the centre of mass, kg m²;
     centre of mass in {P}, m."""
 
-    mass: NonNegativeFloat
-    inertia: Vector3 = [0.0, 0.0, 0.0]
-    centre_of_mass: Vector3 = [0.0, 0.0, 0.0]
-
-    @model_validator(mode="after")
-    def _inertia_non_negative(self) -> BodySpec:
-        if any(v < 0 for v in self.inertia):
-            raise ValueError("inertia moments must be >= 0")
-        return self
+    mass: Mass
+    inertia: Annotated[list[Moment], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    centre_of_mass: Annotated[list[Offset], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
 
 
 @dataclass(frozen=True, eq=False)

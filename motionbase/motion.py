@@ -15,6 +15,7 @@ Both are immutable containers of NumPy arrays with the sample index first.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,23 @@ from motionbase.errors import DataError
 
 #: Standard gravity, m/s² (ISO 80000-3).
 STANDARD_GRAVITY = 9.80665
+
+# Physical plausibility of vehicle motion: what no aircraft can do, so a value beyond it is corrupt
+# data (a bit flip, a wrong unit, a spoofed packet).  One copy for the live telemetry check
+# (live.telemetry.plausibility) and the log check (vehicle.log_checks); their docstrings tabulate
+# the reasons.  Each vector component is checked on its own.
+#: m/s², per component of f: 30 g, beyond ejection-seat loads; a crash in a simulator stays below.
+MAX_PLAUSIBLE_SPECIFIC_FORCE = 30 * STANDARD_GRAVITY
+#: rad/s, per body rate (1146 °/s): above any aircraft's roll rate.
+MAX_PLAUSIBLE_RATE = 20.0
+#: rad/s², per component: 20 rad/s reached in 0.1 s.
+MAX_PLAUSIBLE_ANGULAR_ACCELERATION = 200.0
+#: rad: Z-Y-X Euler pitch lies in [−π/2, π/2]; 1e-3 for float32 rounding of 90°.
+MAX_PLAUSIBLE_PITCH = math.pi / 2 + 1e-3
+#: rad, roll and yaw after unwrapping: they grow 2π per turn flown, so this is 160 000 turns.
+MAX_PLAUSIBLE_UNWRAPPED_ANGLE = 1e6
+#: s, |t|: 317 years of simulator uptime.
+MAX_PLAUSIBLE_TIME = 1e10
 
 
 def _as_series(name: str, value, n: int | None, width: int | None) -> np.ndarray:

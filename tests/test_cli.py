@@ -148,8 +148,8 @@ def test_cue_cueing_records_the_algorithm(tmp_path):
     expected = json.loads(json.dumps(describe(load_cueing("classical:hexapod-typical"))))
     assert summary["cueing"] == expected and summary["washout"] == "hexapod-typical"
     assert json.loads(stdout)["cueing"]["algorithm"] == "classical"
-    # --washout P is --cueing classical:P: the same run.
-    code, stdout, err = run(*args, "--washout", "hexapod-typical")
+    # --washout P is --cueing classical:P: the same run (replacing the first needs --force).
+    code, stdout, err = run(*args, "--washout", "hexapod-typical", "--force")
     assert code == 0, err
     assert json.loads(stdout)["cueing"] == expected
 

@@ -21,6 +21,29 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]
 
 
+def test_temporary_names_are_hidden_unique_and_say_what_they_are(tmp_path):
+    """``.NAME.PID.HEX.partial``: two writers of one file never share one; a SIGKILL leftover is recognisable."""
+    import re
+    import threading
+
+    seen = []
+    barrier = threading.Barrier(2)
+
+    def write(tmp):
+        seen.append(tmp.name)
+        barrier.wait(5)  # both writers hold their temporaries at once
+        tmp.write_text(tmp.name)
+
+    writers = [threading.Thread(target=write_atomic, args=(tmp_path / "a.json", write)) for _ in range(2)]
+    for w in writers:
+        w.start()
+    for w in writers:
+        w.join(10)
+    assert len(set(seen)) == 2
+    assert all(re.fullmatch(rf"\.a\.json\.{os.getpid()}\.[0-9a-f]{{12}}\.partial", name) for name in seen)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json"] and (tmp_path / "a.json").read_text() in seen
+
+
 def test_write_json_round_trips(tmp_path):
     import json
 

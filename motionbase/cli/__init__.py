@@ -6,8 +6,8 @@ with exit code 2.
 
 * :mod:`motionbase.cli.app`: the Typer app, the flag vocabulary of errors
   (:data:`~motionbase.cli.app.FLAG_FOR_PARAMETER`), shared options and helpers,
-  and the core commands (``rig``, ``ik``, ``fk``, ``cue``, ``identify``, ``demo``,
-  ``report``);
+  and the core commands (``rig``, ``ik``, ``fk``, ``identify``, ``demo``, ``report``);
+* :mod:`motionbase.cli.cue`: ``motionbase cue`` (vehicle motion cued onto a rig; a log of any length, in chunks);
 * :mod:`motionbase.cli.live`: ``motionbase drive`` and ``motionbase stream`` (a rig driven live);
 * :mod:`motionbase.cli.experiments`: ``motionbase experiment ...``;
 * :mod:`motionbase.cli.tune`: ``motionbase tune`` (a cueing algorithm's parameters searched for a rig);
@@ -23,9 +23,9 @@ import os as _os
 import sys as _sys
 
 
-def _interrupted_while_importing(kind, value, tb):  # Ctrl-C during the imports below: one line, exit 130
+def _interrupted_while_importing(kind, value, tb):  # Ctrl-C during the imports below: as in main(), exit 130
     if issubclass(kind, KeyboardInterrupt):
-        _sys.stderr.write("interrupted while starting; nothing was done\n")
+        _sys.stderr.write("error: aborted\n")
         _os._exit(130)
     _sys.__excepthook__(kind, value, tb)
 
@@ -33,6 +33,7 @@ def _interrupted_while_importing(kind, value, tb):  # Ctrl-C during the imports 
 _sys.excepthook = _interrupted_while_importing
 
 from motionbase.cli import (  # noqa: E402
+    cue,  # noqa: F401  (registers its command)
     emulator,  # noqa: F401  (registers its command)
     experiments,  # noqa: F401  (registers its commands)
     live,  # noqa: F401  (registers its commands)

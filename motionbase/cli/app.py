@@ -8,9 +8,13 @@ with exit code 2.
 from __future__ import annotations
 
 import json
+import os
 import re
 import sys
 import time
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from functools import wraps
 from pathlib import Path
@@ -24,7 +28,7 @@ from rich.table import Table
 from motionbase.cli.argv import with_dashboard_default
 from motionbase.errors import ConfigError, MotionbaseError, UnreachableError
 from motionbase.hydraulic.plants import PlantKind
-from motionbase.io import check_writable_file, prepare_out_dir
+from motionbase.io import check_run_out, check_writable_file, prepare_out_dir
 
 app = typer.Typer(
     name="motionbase",
@@ -53,6 +57,7 @@ FLAG_FOR_PARAMETER = {
     "speed": "--speed",
     "out_dir": "--out",
     "out_path": "--out",
+    "force": "--force",
     "vehicle": "--vehicle",
     "fmt": "--format",
     "plant": "--plant",
@@ -79,9 +84,18 @@ FLAG_FOR_PARAMETER = {
     "step_rate_hz": "--step-rate",
     "bandwidth_hz": "--bandwidth",
     "checks": "--checks",
+    "to": "--to",
+    "na": "--na",
+    "nb": "--nb",
+    "nk": "--nk",
+    "allow_implausible": "--allow-implausible",
+    "max_gap_s": "--max-gap",
+    "start_s": "--start",
 }
 
 _LEADING_PARAMETER = re.compile(r"^([a-z_]+)(:| must)")
+#: A parameter behind an object's name (``safety: telemetry_timeout must ...``): the parameter is the flag.
+_NESTED_PARAMETER = re.compile(r"^[a-z_]+: ([a-z_]+)(:| must)")
 _QUOTED_PARAMETER = re.compile(r"`([a-z_]+)`")
 
 
@@ -93,10 +107,15 @@ def flag_words(message: str) -> str:
 
     >>> flag_words("rate_hz: must be between 60 and 1000 Hz, got 5")
     '--rate: must be between 60 and 1000 Hz, got 5'
+    >>> flag_words("safety: telemetry_timeout must be a positive number of seconds, got 0.0")
+    '--telemetry-timeout: must be a positive number of seconds, got 0.0'
     >>> flag_words("run.csv: outside rig 'x'; pass the rig the run drove as `rig`")
     "run.csv: outside rig 'x'; pass the rig the run drove as --rig"
     """
     m = _LEADING_PARAMETER.match(message)
+    nested = _NESTED_PARAMETER.match(message)
+    if (not m or m.group(1) not in FLAG_FOR_PARAMETER) and nested and nested.group(1) in FLAG_FOR_PARAMETER:
+        message, m = message[nested.start(1) :], _LEADING_PARAMETER.match(message[nested.start(1) :])
     if m and m.group(1) in FLAG_FOR_PARAMETER:
         message = FLAG_FOR_PARAMETER[m.group(1)] + ":" + message[m.end(1) + (1 if m.group(2) == ":" else 0) :]
     return _QUOTED_PARAMETER.sub(lambda q: FLAG_FOR_PARAMETER.get(q.group(1), q.group(1)), message)
@@ -126,6 +145,8 @@ def _user_errors(func):
             where = f": {err.filename}" if getattr(err, "filename", None) else ""
             _error_line(f"{err.strerror or err}{where}")
             raise typer.Exit(code=2) from None
+        except KeyboardInterrupt:  # as Abort, not bare: click would first print a blank line for it
+            raise typer.Abort() from None
 
     return wrapper
 
@@ -146,6 +167,13 @@ def _check_out_dir(path: str, option: str = "--out") -> None:
 
 
 NoReportOption = Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")]
+#: ``--force`` of every command that writes a run directory (:func:`motionbase.io.run_directory`).
+ForceOption = Annotated[bool, typer.Option("--force", help="Replace an existing run in --out.")]
+
+
+def _check_run_out(path: str, force: bool, option: str = "--out") -> None:
+    """Before a long run: ``--out`` can take a run; an existing one only with ``--force``. Creates nothing."""
+    check_run_out(path, force=force, parameter=option)
 
 
 def _and_report(no_report: bool) -> str:
@@ -428,93 +456,7 @@ def fk_command(
 # ----------------------------------------------------------------------------- motion cueing
 
 
-@app.command("cue")
-@_user_errors
-def cue_command(
-    vehicle: Annotated[
-        str,
-        typer.Option(
-            "--vehicle",
-            help="jsbsim:SCENARIO (b737-takeoff, b737-turns, b737-landing, b737-pitch, b737-yaw), "
-            "jsbsim:scripts/X.xml, or a CSV/Parquet log.",
-        ),
-    ] = "jsbsim:b737-takeoff",
-    rig: RigOption = "electric-6dof",
-    cueing: CueingOption = None,
-    washout: WashoutOption = None,
-    out: Annotated[str, typer.Option("--out", help="Output directory.")] = "motionbase-cue",
-    fmt: Annotated[TableFormat, typer.Option("--format", help="Table format.")] = TableFormat.PARQUET,
-    rate: Annotated[float, typer.Option("--rate", help="Sample rate for JSBSim sources, Hz.")] = 100.0,
-    duration: Annotated[
-        Optional[float], typer.Option("--duration", help="Shorten the flight or log to this many seconds.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
-    no_report: NoReportOption = False,
-) -> None:
-    """Motion cueing: vehicle motion -> cueing (classical washout) -> platform -> actuator strokes, with cue quality."""
-    from motionbase.cueing.pipeline import run_cue, write_cue_run
-    from motionbase.platform.loader import load_stewart_rig
-    from motionbase.report.build import build_report
-    from motionbase.vehicle import load_vehicle_motion
-
-    fmt = fmt.value
-    _check_out_dir(out)
-    started = time.perf_counter()
-    with _Progress("cue", enabled=not as_json) as bar:
-        stage = bar.stage
-        stage("loading rig and cueing")
-        r = load_stewart_rig(rig)
-        w = _load_cueing(cueing, washout)
-        stage(f"vehicle motion from {vehicle}")
-        motion = load_vehicle_motion(vehicle, rate, duration)
-        stage("cueing and inverse kinematics")
-        result = run_cue(motion, r, w)
-        stage(f"writing {out}")
-        summary = write_cue_run(result, out, fmt, source=vehicle)
-        if not no_report:
-            stage("report")
-            build_report(out, rig=r)
-    elapsed = time.perf_counter() - started
-    summary_out = dict(summary)
-    summary_out.pop("columns", None)
-    if as_json:
-        _print_json(summary_out)
-        return
-    _print_cue_summary(summary, elapsed, out, fmt)
-
-
-def _print_cue_summary(summary: dict, elapsed: float, out: str, fmt: str) -> None:
-    duration = summary["duration_s"]
-    console.print(
-        f"[bold]{summary['rig']}[/bold] / {_cueing_name(summary)}: {duration:g} s of motion in {elapsed:.2f} s "
-        f"({duration / max(elapsed, 1e-9):.0f}x real time)",
-        highlight=False,
-    )
-    stroke = summary["peak_stroke_use_pct"]
-    console.print("peak stroke use per actuator: " + "  ".join(f"{v:.0f}%" for v in stroke), highlight=False)
-    if summary["violations"]:
-        console.print(f"[red]{len(summary['violations'])} limit violation(s); see summary.json[/red]")
-    else:
-        console.print("all actuators within stroke, velocity and acceleration limits")
-    table = Table("cue", "rms error", "correlation", "delay (s)", "perceived rms", "perceived corr.")
-    for axis, q in summary["cue_quality"].items():
-        if axis == "score":  # the one-number score, not an axis: printed below the table
-            continue
-        raw, perceived = q["raw"], q["perceived"]
-        delay = _fmt_or_dash(raw["delay_s"], ".2f")
-        if raw.get("delay_at_search_limit") and raw["delay_s"] is not None:
-            delay = ("≥ " if raw["delay_s"] > 0 else "≤ ") + delay  # the true delay is at least the search limit
-        table.add_row(
-            axis,
-            _fmt_or_dash(raw["rms_error"], ".3g"),
-            _fmt_or_dash(raw["correlation"], ".2f"),
-            delay,
-            _fmt_or_dash(perceived["rms_error"], ".3g"),
-            _fmt_or_dash(perceived["correlation"], ".2f"),
-        )
-    console.print(table)
-    console.print(_score_line(summary["cue_quality"]), highlight=False)
-    console.print(f"wrote {out}/cue.{fmt}, summary.json, figures and report.html", highlight=False)
+# ``motionbase cue`` is in motionbase.cli.cue (a log of any length, streamed).
 
 
 def _score_line(quality: dict) -> str:
@@ -618,13 +560,14 @@ def demo_command(
         Optional[float], typer.Option("--duration", help="Shorten the flight to this many seconds.")
     ] = None,
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """The main job: a JSBSim take-off through the washout onto the hydraulic platform under model-based control,
     with a report."""
     from motionbase.experiments.demo import DEFAULTS, run_demo
 
     model = _load_cueing(cueing, washout)  # a bad --cueing fails before the directory is made
-    _check_out_dir(out)
+    _check_run_out(out, force)
     with _Progress("demo") as bar:
         summary = run_demo(
             out,
@@ -634,6 +577,7 @@ def demo_command(
             stage=bar.stage,
             progress=bar.fraction,
             report=not no_report,
+            force=force,
         )
     tr = summary["tracking"]
     console.print(
@@ -692,14 +636,20 @@ def report_command(
     size: Annotated[str, typer.Option("--size", help="Video: WIDTHxHEIGHT in pixels, even numbers.")] = "1280x720",
     camera: Annotated[str, typer.Option("--camera", help="Video: iso, front, side, top or pilot.")] = "iso",
     magnify: Annotated[float, typer.Option("--magnify", help="Video: magnify the motion about neutral.")] = 1.0,
-    force: Annotated[bool, typer.Option("--force", help="Video: replace an existing file.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an existing --out (the HTML) or --video file.")
+    ] = False,
 ) -> None:
     """Build the self-contained HTML report of a run (3D animation, linked plots, tables; opens offline),
     or with --video render its rig animation as an MP4 or GIF (--out then also writes the HTML)."""
-    from motionbase.report.build import build_report
+    from motionbase.report.build import build_report, check_report_out, check_run_dir
 
+    for warning in check_run_dir(run_dir):  # a run that does not match its run.json, or a killed one, stops here
+        sys.stderr.write(f"warning: {warning}\n")
+    if out is not None:
+        check_report_out(out, force=force)  # before the work: an existing --out needs --force
     if video is None:
-        path = build_report(run_dir, out, rig=rig)
+        path = build_report(run_dir, out, rig=rig, force=force)
         console.print(f"wrote {path}", highlight=False)
         return
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -738,7 +688,7 @@ def report_command(
             message = re.sub(rf"^{name}:", flag + ":", message).replace(f"`{name}`", flag)
         raise type(err)(message) from None
     if out is not None:
-        build_report(run_dir, out, rig=rig)
+        build_report(run_dir, out, rig=rig, force=force)
         console.print(f"wrote {out}", highlight=False)
     console.print(
         f"wrote {result.path}: {result.frames} frames, {result.width}x{result.height} at {result.fps:g} frames/s "
@@ -753,21 +703,76 @@ def _is_usage_error(err: BaseException) -> bool:
     return getattr(err, "exit_code", None) == 2 and callable(getattr(err, "format_message", None))
 
 
-def main() -> None:  # pragma: no cover - console entry point
-    """Run the CLI; a wrong argument or option is one ``error:`` line and exit code 2 too."""
+#: Exit code of a run interrupted by the user (Ctrl-C): 128 + SIGINT, as a shell reports it.
+ABORTED_EXIT = 130
+#: At most this many floating-point warnings are held back while a command runs (a loop could repeat one).
+_MAX_HELD_WARNINGS = 100
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the CLI on ``argv`` (the words after ``motionbase``; default ``sys.argv[1:]``) and exit.
+
+    Exit codes: 0 done; 1 the answer is "no" (an unreachable pose, a live run that ended in a fault);
+    2 a user error, one ``error:`` line naming the option, field or column; 130 interrupted (Ctrl-C anywhere,
+    ``error: aborted``; ``drive`` parks first).  numpy's floating-point warnings are held back while the
+    command runs and shown only if it succeeds (or fails with a bug): a user error is its one line alone.
+    """
+    entry = argv is None
+    held: list[tuple] = []
     try:
-        code = app(args=with_dashboard_default(sys.argv[1:]), standalone_mode=False)
-    except typer.Abort:
+        with _holding_float_warnings(held):
+            code = _run(sys.argv[1:] if entry else list(argv))
+    except KeyboardInterrupt:  # outside click (it turns one inside into Abort)
+        code = ABORTED_EXIT
+    except BaseException:
+        _show_held(held)  # a bug: its traceback, and what numpy said on the way
+        raise
+    if code == ABORTED_EXIT:
         _error_line("aborted")
-        code = 130
+        if entry:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            # os._exit, as drive's start-up interrupt: an interrupt that landed in code an extension ran through
+            # PyRun_* marks the interpreter "interrupted", and it would end by SIGINT (-2) whatever code it got.
+            os._exit(ABORTED_EXIT)
+    elif code == 0:
+        _show_held(held)
+    sys.exit(code or 0)
+
+
+def _run(words: list[str]) -> int:
+    """The exit code of one command line (usage errors as one ``error:`` line, 2)."""
+    try:
+        return app(args=with_dashboard_default(words), prog_name="motionbase", standalone_mode=False) or 0
+    except typer.Abort:
+        return ABORTED_EXIT
     except Exception as err:
         if type(err).__name__ == "NoArgsIsHelpError":
-            code = 0  # typer's rich help has already been printed while the error was made
-        elif _is_usage_error(err):
+            return 0  # typer's rich help has already been printed while the error was made
+        if _is_usage_error(err):
             ctx = getattr(err, "ctx", None)
             hint = f" (see '{ctx.command_path} --help')" if ctx else ""
             _error_line(err.format_message() + hint)  # type: ignore[attr-defined]
-            code = 2
-        else:
-            raise
-    sys.exit(code or 0)
+            return 2
+        raise
+
+
+@contextmanager
+def _holding_float_warnings(held: list[tuple]) -> Iterator[None]:
+    """Hold back RuntimeWarnings (numpy's overflow/invalid value) instead of printing them; others print."""
+    show = warnings.showwarning
+
+    def hold(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, RuntimeWarning):
+            show(message, category, filename, lineno, file, line)
+        elif len(held) < _MAX_HELD_WARNINGS:
+            held.append((message, category, filename, lineno, file, line))
+
+    with warnings.catch_warnings():  # restores showwarning on the way out
+        warnings.showwarning = hold
+        yield
+
+
+def _show_held(held: list[tuple]) -> None:
+    for w in held:
+        warnings.showwarning(*w)

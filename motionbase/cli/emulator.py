@@ -36,8 +36,10 @@ def rig_emulator_command(
             "default with a pty). Repeatable.",
         ),
     ] = None,
-    rate: Annotated[float, typer.Option("--rate", help="Feedback frames per second.")] = 200.0,
-    step_rate: Annotated[float, typer.Option("--step-rate", help="Simulation steps per second.")] = 1000.0,
+    rate: Annotated[float, typer.Option("--rate", help="Feedback frames per second (above 0, up to 10000).")] = 200.0,
+    step_rate: Annotated[
+        float, typer.Option("--step-rate", help="Simulation steps per second (above 0, up to 10000).")
+    ] = 1000.0,
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Stop after this many seconds (default: Ctrl-C).")
     ] = None,

@@ -12,10 +12,11 @@ from rich.table import Table
 
 from motionbase.cli.app import (
     FLAG_FOR_PARAMETER,
+    ForceOption,
     NoReportOption,
     RigOption,
     _and_report,
-    _check_out_dir,
+    _check_run_out,
     _fmt_or_dash,
     _Progress,
     _user_errors,
@@ -40,18 +41,19 @@ def hydraulic_robustness_command(
         Optional[str], typer.Option("--cases", help="Comma-separated subset of A-M (default all).")
     ] = None,
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """Paper 002's 13-case robustness study of the model-based controller (Table 1, A-M)."""
     from motionbase.experiments.hydraulic_robustness import run_hydraulic_robustness
 
     plant = plant.value
-    _check_out_dir(out)
+    _check_run_out(out, force)
     started = time.perf_counter()
     selected = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
     with _Progress(f"hydraulic robustness ({plant})") as bar:
         progress = bar.update
         rows = run_hydraulic_robustness(
-            out, plant=plant, duration_s=duration, cases=selected, progress=progress, report=not no_report
+            out, plant=plant, duration_s=duration, cases=selected, progress=progress, report=not no_report, force=force
         )
     table = Table("case", "e_p (mm)", "e_v (mm/s)", "paper e_p (mm)", "paper e_v (mm/s)")
     for row in rows:
@@ -120,6 +122,7 @@ def hydraulic_montecarlo_command(
         ),
     ] = "",
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """Paper 002's error sources drawn together (issue 12): e_p, e_v percentiles per controller, the share over a
     tolerance, which error matters most."""
@@ -127,7 +130,7 @@ def hydraulic_montecarlo_command(
 
     plant = plant.value
     spreads = spreads_holding(_names(hold) or [])
-    _check_out_dir(out)
+    _check_run_out(out, force)
     started = time.perf_counter()
     with _Progress(f"hydraulic Monte-Carlo ({plant})") as bar:
         summary = run_hydraulic_montecarlo(
@@ -143,6 +146,7 @@ def hydraulic_montecarlo_command(
             spreads=spreads,
             progress=bar.update,
             report=not no_report,
+            force=force,
         )
     tol = summary["tolerance_mm"]
     table = Table(
@@ -185,16 +189,17 @@ def rotary_rig_command(
     out: Annotated[str, typer.Option("--out", help="Output directory.")] = "rotary-rig",
     quick: Annotated[bool, typer.Option("--quick", help="Shorter signals (a few seconds in all).")] = False,
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """Paper 001's workflow on the simulated 3-DOF rig: identify, validate, tune, step/chirp, rate limits,
     manoeuvres."""
     from motionbase.experiments.rotary_rig import run_rotary_rig
 
-    _check_out_dir(out)
+    _check_run_out(out, force)
     started = time.perf_counter()
     with _Progress("rotary rig") as bar:
         progress = bar.update
-        summary = run_rotary_rig(Path(out), quick=quick, progress=progress, report=not no_report)
+        summary = run_rotary_rig(Path(out), quick=quick, progress=progress, report=not no_report, force=force)
     table = Table("axis", "fit (%)", "rise (s)", "settling (s)", "overshoot (%)", "rate + (deg/s)", "rate - (deg/s)")
     for axis in ("roll", "pitch", "yaw"):
         step, rates = summary["step"][axis], summary["rate_limits_deg_s"][axis]
@@ -260,12 +265,13 @@ def cueing_comparison_command(
         ),
     ] = None,
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """Every cueing algorithm on the built-in flights (issue 11 item 6; after Nahon & Reid 1990): score,
     violations, stroke, cost per step."""
     from motionbase.experiments.cueing_comparison import DONE_WHEN, run_cueing_comparison
 
-    _check_out_dir(out)
+    _check_run_out(out, force)
     started = time.perf_counter()
     with _Progress(f"cueing comparison ({rig})") as bar:
         summary = run_cueing_comparison(
@@ -277,6 +283,7 @@ def cueing_comparison_command(
             specs=_specs(spec),
             progress=bar.update,
             report=not no_report,
+            force=force,
         )
     table = Table("scenario", "algorithm", "score", "viol.", "stroke %", "µs/step")
     winners = summary["winners"]

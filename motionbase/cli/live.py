@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import uuid
 from typing import Annotated, Optional
 
 import typer
@@ -166,9 +167,12 @@ def _start_dashboard(address: str, stage, r, rig: str, rate: float):
 
 def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, duration, stats, source_filter,
            timeout, priority, dashboard=None) -> None:  # fmt: skip
+    from motionbase.live.loop import MAX_RATE_HZ, MIN_RATE_HZ
     from motionbase.live.telemetry.udp import parse_accept_from
     from motionbase.rigs import load_rig
 
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:  # before the stage divides by it (NaN fails too)
+        raise ConfigError(f"--rate: must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, got {rate:g}")
     r = load_rig(rig)
     if stats:
         _check_writable(stats, "--stats")
@@ -190,8 +194,9 @@ def _drive_run(source, rig, r, stage, w, sinks, force, feedback, rate, duration,
     from motionbase.live.sources import open_source
     from motionbase.live.timing import set_realtime_priority
 
+    run_id = uuid.uuid4().hex  # in the log's header line and end marker, and in the statistics
     try:
-        out = open_sinks(sinks, stage.output_range, stage.record_columns, force=force)
+        out = open_sinks(sinks, stage.output_range, stage.record_columns, force=force, run_id=run_id)
     except ConfigError as err:  # the CLI's word for ?force=1
         text = str(err)
         if "exists; refusing to overwrite it" in text:
@@ -238,7 +243,8 @@ def _drive_run(source, rig, r, stage, w, sinks, force, feedback, rate, duration,
     if live:
         sys.stderr.write("\n")
     data = result.to_dict()
-    context = {"rig": rig, "rig_kind": r.kind, "source": source, "sink": sinks[0] if len(sinks) == 1 else sinks}
+    context = {"run_id": run_id, "rig": rig, "rig_kind": r.kind, "source": source}
+    context["sink"] = sinks[0] if len(sinks) == 1 else sinks
     if w is not None:
         context.update(_cueing_context(w))
     if stats:
@@ -283,21 +289,23 @@ def stream_command(
     to: Annotated[
         str, typer.Option("--to", help="Where to send FlightGear net-FDM packets: HOST:PORT.")
     ] = "127.0.0.1:5500",
-    rate: Annotated[float, typer.Option("--rate", help="Packets per second.")] = 60.0,
-    speed: Annotated[float, typer.Option("--speed", help="Playback speed (1 = real time).")] = 1.0,
+    rate: Annotated[
+        float, typer.Option("--rate", help="Packets per second, 1 to 1000 (a JSBSim flight is flown at it).")
+    ] = 60.0,
+    speed: Annotated[
+        float, typer.Option("--speed", help="Playback speed, times real time: 0.01 to 100 (1 = real time).")
+    ] = 1.0,
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Stream only this many seconds of the flight.")
     ] = None,
 ) -> None:
     """Stream a flight as FlightGear native net-FDM over UDP (as fgfs --native-fdm=socket,out does)."""
-    from motionbase.live.stream import stream_fgnetfdm
+    from motionbase.live.stream import check_stream_options, resolve_destination, stream_fgnetfdm
     from motionbase.vehicle import load_vehicle_motion
 
-    host, _, port = to.rpartition(":")
-    if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ConfigError(f"--to: expected HOST:PORT with a port from 1 to 65535, got {to!r}")
-    if not rate > 0:
-        raise ConfigError(f"--rate: must be positive, got {rate:g}")
-    motion = load_vehicle_motion(vehicle, max(rate, 1.0), duration)
-    sent = stream_fgnetfdm(motion, (host, int(port)), speed=speed, rate_hz=rate)
-    console.print(f"sent {sent} net-FDM packets to {host}:{port}", highlight=False)
+    # Options first, then the host (its lookup can take a while), then the flight (it can take longer).
+    check_stream_options(rate, speed)
+    address = resolve_destination(to)
+    motion = load_vehicle_motion(vehicle, rate, duration)
+    sent = stream_fgnetfdm(motion, address, speed=speed, rate_hz=rate)
+    console.print(f"sent {sent} net-FDM packets to {to}", highlight=False)

@@ -10,10 +10,11 @@ import typer
 from rich.table import Column, Table
 
 from motionbase.cli.app import (
+    ForceOption,
     NoReportOption,
     RigOption,
     _and_report,
-    _check_out_dir,
+    _check_run_out,
     _fmt_or_dash,
     _Progress,
     _user_errors,
@@ -70,7 +71,7 @@ def tune_command(
     duration: Annotated[
         Optional[float], typer.Option("--duration", help="Use only the first this many seconds of each flight.")
     ] = None,
-    rate: Annotated[float, typer.Option("--rate", help="Sample rate for JSBSim flights, Hz.")] = 100.0,
+    rate: Annotated[float, typer.Option("--rate", help="Sample rate for JSBSim flights, Hz (1 to 1000).")] = 100.0,
     margin: Annotated[
         float,
         typer.Option(
@@ -84,6 +85,7 @@ def tune_command(
     ] = None,
     out: Annotated[str, typer.Option("--out", help="Output directory.")] = "motionbase-tune",
     no_report: NoReportOption = False,
+    force: ForceOption = False,
 ) -> None:
     """Tune a cueing algorithm to a rig: lowest mean cue score on the training flights, no actuator-limit
     violation (scipy differential evolution, each generation evaluated in parallel on a Dask cluster). Writes
@@ -94,7 +96,7 @@ def tune_command(
     vehicles = list(vehicle) if vehicle else list(DEFAULT_TRAINING)
     check_tune_arguments(vehicles, validate or [], evaluations, seed, workers, margin, scheduler)
     load_cueing(cueing)  # a bad --cueing fails before the directory is made
-    _check_out_dir(out)
+    _check_run_out(out, force)
     started = time.perf_counter()
     with _Progress("tune") as bar:
         summary = run_tune(
@@ -113,6 +115,7 @@ def tune_command(
             margin=margin,
             progress=bar.update,
             report=not no_report,
+            force=force,
         )
     _print_tune_summary(summary, Path(out) / TUNED_FILE, time.perf_counter() - started, no_report)
 

@@ -102,7 +102,7 @@ from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
 from motionbase.platform.kinematics import inverse_kinematics, jacobian
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
-from motionbase.presets.schema import Spec, validate
+from motionbase.presets.schema import Spec, ranged, validate
 from motionbase.rotations import euler_to_matrix, matrix_to_euler, skew
 
 __all__ = [
@@ -634,11 +634,19 @@ def parameters(model: MPCCueing) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- TOML schema and loading
 
-Weight = Annotated[float, Field(ge=0.0, le=1e8, allow_inf_nan=False)]
-ControlWeight = Annotated[float, Field(gt=0.0, le=1e8, allow_inf_nan=False)]
-Gain = Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False)]
-Margin = Annotated[float, Field(ge=0.0, lt=0.5, allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+# Ranges of the numbers (the reason is shown in the error a value outside gets).
+# Cost weights (SI units of the weighted quantity): 0 drops the term; beyond 1e8 a weight is a unit slip.
+Weight = Annotated[float, ranged(0.0, 1e8, "", "0 drops the term; above 1e8 a weight swamps every other (a unit slip)")]
+ControlWeight = Annotated[
+    float, ranged(0.0, 1e8, "", "the control needs a positive cost; above 1e8 it is a unit slip", lo_open=True)
+]
+Gain = Annotated[
+    float, ranged(0.0, 2.0, "", "a cueing scales the vehicle's motion down; no published setting amplifies it 2x")
+]
+# A margin is the fraction of a limit kept in reserve: half or more leaves the rig no working range.
+Margin = Annotated[
+    float, ranged(0.0, 0.5, "", "a margin of half the limit or more leaves no working range", hi_open=True)
+]
 
 
 class _InputSpec(Spec):
@@ -655,19 +663,25 @@ class _WeightsSpec(Spec):
 
 
 class _ConstraintsSpec(Spec):
-    tilt_rate_limit_deg_s: Annotated[float, Field(gt=0.0, le=90.0, allow_inf_nan=False)] = 3.0
-    tilt_rate_penalty: Annotated[float, Field(gt=0.0, le=1e9, allow_inf_nan=False)] = 100.0
+    tilt_rate_limit_deg_s: Annotated[
+        float, ranged(0.0, 90.0, "deg/s", "the tilt is meant to stay below ~3 °/s", lo_open=True)
+    ] = 3.0
+    tilt_rate_penalty: Annotated[float, ranged(0.0, 1e9, "", "above 1e9 the QP is ill-conditioned", lo_open=True)] = (
+        100.0
+    )
     length_margin: Margin = 0.1
     velocity_margin: Margin = 0.1
     acceleration_margin: Margin = 0.2
-    fallback_frequency: Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)] = 1.0
+    fallback_frequency: Annotated[
+        float, ranged(0.0, 100.0, "rad/s", "100 rad/s (16 Hz) is beyond any motion platform's bandwidth", lo_open=True)
+    ] = 1.0
 
 
 class _SolverSpec(Spec):
     max_iter: Annotated[int, Field(ge=1, le=1_000_000)] = 1000
-    eps: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 1e-3
-    rho: Annotated[float, Field(gt=0.0, le=1e6, allow_inf_nan=False)] = 0.1
-    time_limit: Annotated[float, Field(ge=0.0, le=10.0, allow_inf_nan=False)] = 0.0
+    eps: Annotated[float, ranged(0.0, 1.0, "", "a relative tolerance above 1 accepts any answer", lo_open=True)] = 1e-3
+    rho: Annotated[float, ranged(0.0, 1e6, "", "OSQP's step size; above 1e6 it stalls", lo_open=True)] = 0.1
+    time_limit: Annotated[float, ranged(0.0, 10.0, "s", "0 is none; an update allowed 10 s cannot run live")] = 0.0
     reproducible: bool = False
 
 
@@ -681,10 +695,16 @@ class MPCSpec(Spec):
     rig: str = "electric-6dof"
     vestibular: str = "telban-cardullo-2005"
     mode: Literal["preview", "causal"] = "preview"
-    horizon: Annotated[float, Field(gt=0.0, le=60.0, allow_inf_nan=False)] = 6.0
+    horizon: Annotated[
+        float, ranged(0.0, 60.0, "s", "≥ 3 s is the design; beyond a minute the QP is huge", lo_open=True)
+    ] = 6.0
     blocks: Annotated[int, Field(ge=2, le=200)] = 25
-    update_rate: Annotated[float, Field(gt=0.0, le=2000.0, allow_inf_nan=False)] = 50.0
-    gravity: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] = STANDARD_GRAVITY
+    update_rate: Annotated[
+        float, ranged(0.0, 2000.0, "Hz", "no solver updates a QP faster than 2 kHz", lo_open=True)
+    ] = 50.0
+    gravity: Annotated[float, ranged(0.0, 100.0, "m/s²", "Jupiter's is 24.8; 100 or more is a unit slip (cm/s²)")] = (
+        STANDARD_GRAVITY
+    )
     input: _InputSpec = _InputSpec()
     weights: _WeightsSpec
     constraints: _ConstraintsSpec = _ConstraintsSpec()

@@ -94,7 +94,7 @@ from motionbase.cueing.perception import VestibularModel, vestibular_model
 from motionbase.cueing.washout import PlatformSample, VehicleSample, platform_outputs, sample_vector
 from motionbase.errors import ConfigError, DataError
 from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
-from motionbase.presets.schema import Spec, validate
+from motionbase.presets.schema import Spec, ranged, validate
 
 __all__ = [
     "CHANNELS",
@@ -714,11 +714,19 @@ def parameters(model: OptimalCueing) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- TOML schema and loading
 
 # Cost weights (SI units of the weighted quantity): 0 drops the term; beyond 1e8 a weight is a unit slip.
-Weight = Annotated[float, Field(ge=0.0, le=1e8, allow_inf_nan=False)]
-ControlWeight = Annotated[float, Field(gt=0.0, le=1e8, allow_inf_nan=False)]
-Gain = Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False)]
-Frequency = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
-Gravity = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+Weight = Annotated[float, ranged(0.0, 1e8, "", "0 drops the term; above 1e8 a weight swamps every other (a unit slip)")]
+ControlWeight = Annotated[
+    float, ranged(0.0, 1e8, "", "the control needs a positive cost; above 1e8 it is a unit slip", lo_open=True)
+]
+Gain = Annotated[
+    float, ranged(0.0, 2.0, "", "a cueing scales the vehicle's motion down; no published setting amplifies it 2x")
+]
+Frequency = Annotated[
+    float, ranged(0.0, 100.0, "rad/s", "100 rad/s (16 Hz) is beyond any motion platform's bandwidth", lo_open=True)
+]
+Gravity = Annotated[
+    float, ranged(0.0, 100.0, "m/s²", "Jupiter's is 24.8; 100 or more is a unit slip (cm/s²)", lo_open=True)
+]
 Gains = Annotated[list[Gain], Field(min_length=3, max_length=3)]
 
 

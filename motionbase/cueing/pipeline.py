@@ -7,7 +7,11 @@
                                      └─ simulator cue at the pilot's head ─ cue quality
 
 :func:`run_cue` does it for a whole series, with any cueing algorithm
-(:mod:`motionbase.cueing.algorithm`); the live driver calls the same
+(:mod:`motionbase.cueing.algorithm`); :func:`run_cue_streaming` does the same
+chunk by chunk for a source of any length (the algorithm's state carried from
+chunk to chunk, the table written as it goes, the summary accumulated by
+:class:`motionbase.cueing.summary_stream.CueSummaryAccumulator`), with the
+same result, sample for sample; the live driver calls the same
 :mod:`motionbase.cueing.algorithm` and :mod:`motionbase.platform.kinematics` functions one sample
 at a time.  The cue the pilot gets is computed at the rig's reference point
 (the pilot's head, given in {P}): the platform's specific force moved there by
@@ -17,9 +21,10 @@ mass (:func:`motionbase.vehicle.reference_point.at_reference_point`).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -34,6 +39,9 @@ from motionbase.platform.kinematics import ActuatorMotion, actuator_motion, elon
 from motionbase.platform.rig import StewartRig
 from motionbase.platform.workspace import Violation, check_limits
 from motionbase.vehicle.reference_point import at_reference_point
+
+if TYPE_CHECKING:
+    from motionbase.vehicle import VehicleInput
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,3 +233,179 @@ def write_cue_figures(run: CueRun, out: Path) -> list[Path]:
         fg.platform_pose(t, run.platform.pose, title=f"platform pose — {title}"), out / "platform_pose.png"
     )
     return written
+
+
+# ----------------------------------------------------------------------------- streaming
+
+#: Samples per chunk of :func:`run_cue_streaming`: large enough that the per-chunk overhead vanishes
+#: (as fast as 32 768 or 65 536 on a 10⁶-row log), small enough that a chunk's arrays through IK, the cue and the
+#: summary (a few kB a sample) stay near 100 MB.
+DEFAULT_CHUNK_ROWS = 16_384
+
+
+def run_cue_streaming(
+    vehicle_input: VehicleInput,
+    rig: StewartRig,
+    cueing: Any,
+    out_dir: str | Path,
+    fmt: str = "parquet",
+    *,
+    source: str | None = None,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+    figures: bool = True,
+    progress: Callable[[float], None] | None = None,
+    trim: bool = True,
+) -> dict:
+    """:func:`run_cue` and :func:`write_cue_run` of a source of any length, in chunks; return the summary.
+
+    The cueing runs chunk after chunk with its state carried over
+    (:func:`motionbase.cueing.algorithm.run` with ``return_state``), each chunk
+    goes through :func:`cue_run_from_platform` as a whole run would, its rows
+    are appended to ``cue.<fmt>`` (a Parquet row group each) and it is added to
+    the summary (:class:`~motionbase.cueing.summary_stream.CueSummaryAccumulator`).
+    The table equals :func:`cue_frame` of :func:`run_cue` on the whole motion,
+    bit for bit; the summary equals :func:`cue_summary` (floats to rounding) plus
+    the source's ``warnings`` and ``notes``.  Memory does not grow with the run
+    (the figures show it decimated).
+
+    Parameters
+    ----------
+    vehicle_input : :class:`motionbase.vehicle.VehicleInput`
+        From :func:`motionbase.vehicle.open_vehicle`.
+    rig, cueing : as :func:`run_cue`.
+    out_dir : the run directory (created if needed).
+    fmt : ``"parquet"`` or ``"csv"``.
+    source : named in the summary (e.g. the ``--vehicle`` given).
+    chunk_rows : samples per chunk, at least 2 (a chunk's washout needs its sample interval).
+    figures : write the PNG figures.
+    progress : called with the fraction of samples done after each chunk.
+    trim : as :func:`run_cue`.
+
+    Raises
+    ------
+    ConfigError
+        ``fmt`` or ``chunk_rows`` out of range.
+    DataError
+        A bad row of the source (when its chunk is read), or a non-finite pose.
+    """
+    from motionbase.cueing.summary_stream import CueSummaryAccumulator
+
+    if fmt not in FORMATS:
+        raise ConfigError(f"fmt: must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    if isinstance(chunk_rows, bool) or not isinstance(chunk_rows, (int, np.integer)) or chunk_rows < 2:
+        raise ConfigError(f"chunk_rows: must be a whole number of samples >= 2, got {chunk_rows!r}")
+    out = prepare_out_dir(out_dir)
+    cueing = algorithm.for_rig(cueing, rig)
+    summary = CueSummaryAccumulator(
+        rig, cueing, source=source, dt=vehicle_input.dt, expected_samples=vehicle_input.n_samples
+    )
+    total = max(vehicle_input.n_samples, 1)
+
+    def write_table(path: Path) -> None:
+        done = 0
+        with _TableWriter(path, fmt) as table:
+            for run in cue_chunks(vehicle_input, rig, cueing, int(chunk_rows), trim=trim):
+                table.write(cue_frame(run))
+                summary.add(run)
+                done += len(run.vehicle)
+                if progress is not None:
+                    progress(done / total)
+
+    write_atomic(out / f"cue.{fmt}", write_table)
+    _release_unused_memory()  # the chunks' freed memory, before the figures take theirs
+    _remove_other_tables(out, fmt)
+    result = summary.summary()
+    result["warnings"] = list(vehicle_input.warnings)
+    result["notes"] = list(vehicle_input.notes)
+    result["columns"] = CUE_COLUMNS
+    write_json(out / SUMMARY_FILE, result)
+    if figures:
+        write_cue_figures(summary.figure_run(), out)
+    return result
+
+
+def cue_chunks(
+    vehicle_input: VehicleInput, rig: StewartRig, cueing: Any, chunk_rows: int, *, trim: bool = True
+) -> Iterator[CueRun]:
+    """The :class:`CueRun` of each chunk of ``vehicle_input``, the cueing's state carried from one to the next.
+
+    ``cueing`` must be bound to the rig already (:func:`motionbase.cueing.algorithm.for_rig`).
+    Concatenated, the chunks are :func:`run_cue` of the whole motion, sample for sample.
+    """
+    state = None
+    for vehicle in _without_single_sample_tail(vehicle_input.chunks(chunk_rows)):
+        if state is None:  # the first chunk starts as a whole run does: trimmed on its first sample
+            platform, state = algorithm.run(cueing, vehicle, trim=trim, return_state=True)
+        else:
+            platform, state = algorithm.run(cueing, vehicle, state, return_state=True)
+        yield cue_run_from_platform(vehicle, rig, cueing, platform)
+
+
+def _without_single_sample_tail(chunks: Iterator[VehicleMotion]) -> Iterator[VehicleMotion]:
+    """The chunks, a last one of a single sample joined to the one before (the washout needs two)."""
+    from motionbase.vehicle.logfile import concat_motion
+
+    pending = None
+    for chunk in chunks:
+        if pending is not None and len(chunk) < 2:
+            pending = concat_motion([pending, chunk])
+            continue
+        if pending is not None:
+            yield pending
+        pending = chunk
+    if pending is not None:
+        yield pending
+
+
+class _TableWriter:
+    """``cue.parquet`` (a row group per chunk) or ``cue.csv`` (a header, then rows), appended chunk by chunk."""
+
+    def __init__(self, path: Path, fmt: str) -> None:
+        self.path, self.fmt = path, fmt
+        self.writer: Any = None
+
+    def __enter__(self) -> _TableWriter:
+        return self
+
+    def write(self, frame: pd.DataFrame) -> None:
+        if self.fmt == "csv":
+            if self.writer is None:
+                self.writer = open(self.path, "w", newline="", encoding="utf-8")  # noqa: SIM115 (closed on exit)
+            frame.to_csv(self.writer, index=False, header=self.writer.tell() == 0)
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        if self.writer is None:
+            # No dictionary encoding: float columns never repeat, and trying it made writing 9x slower.
+            self.writer = pq.ParquetWriter(self.path, table.schema, use_dictionary=False)
+        self.writer.write_table(table)
+
+    def __exit__(self, *exc: object) -> bool:
+        if self.writer is not None:
+            self.writer.close()
+        return False
+
+
+def _release_unused_memory() -> None:
+    """Return memory freed by the chunks to the system: pyarrow's pool, and glibc's heap where it is glibc."""
+    import ctypes
+    import gc
+
+    import pyarrow as pa
+
+    gc.collect()
+    pa.default_memory_pool().release_unused()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
+def _remove_other_tables(out: Path, fmt: str) -> None:
+    """A stale table of the other format would be read instead of this run's."""
+    for other in FORMATS:
+        stale = out / f"cue.{other}"
+        if other != fmt and stale.is_file():
+            stale.unlink()

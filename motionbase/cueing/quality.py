@@ -27,6 +27,13 @@ than no motion at all.
 
 :func:`stroke_use` reports how much of each actuator's stroke a run used
 (:func:`stroke_use_report` with extension, retraction and times).
+
+The whole-series metrics are put together from small pieces — :func:`rms`,
+:func:`pearson`, :func:`peak_lag`, :func:`axis_metrics`,
+:func:`score_from_mean_squares`, :func:`false_cue_mask`, :func:`runs`,
+:func:`false_cue_event`, :func:`false_cue_result`, and :func:`perceived_matrix`
+with its state carried — that :mod:`motionbase.cueing.summary_stream` uses for a
+run given in chunks, so a summary of either kind has one definition.
 """
 
 from __future__ import annotations
@@ -37,11 +44,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
 
+from motionbase.cueing.filters import bank_kernel, uniform_dt
 from motionbase.cueing.perception import (
     AXES,
     DEFAULT_MODEL,
+    PerceptionState,
     VestibularModel,
-    perceive,
+    initial_state,
     rest_input,
     rest_output,
     vestibular_model,
@@ -58,6 +67,9 @@ SCORE_WEIGHTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 # A vehicle whose perceived motion leaves rest by less than this (weighted threshold units, the score's
 # denominator) has given the simulator nothing to cue: the score is undefined.
 SCORE_REST_TOLERANCE = 1e-9
+# The delay search of cue_quality (and so of every run's summary), s: washout phase shifts are tenths of a
+# second; a peak beyond 2 s is no delay a pilot would call one (it is flagged delay_at_search_limit).
+DEFAULT_MAX_DELAY = 2.0
 
 
 def _pair(reference: ArrayLike, cue: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -70,6 +82,20 @@ def _pair(reference: ArrayLike, cue: ArrayLike) -> tuple[np.ndarray, np.ndarray]
     return v, s
 
 
+def is_constant(x: np.ndarray) -> bool:
+    """Whether a non-empty series holds one value only (its correlation and delay are undefined).
+
+    Decided on the values, not on ``x − mean(x)``: the mean of a constant series can be off by
+    rounding, which would leave a "deviation" of 1e-17 to correlate.
+    """
+    return bool(x.min() == x.max())
+
+
+def rms(sum_of_squares: float, n: int) -> float:
+    """``sqrt(Σe²/n)``: the RMS of ``n`` errors from their sum of squares."""
+    return math.sqrt(sum_of_squares / n)
+
+
 def rms_error(reference: ArrayLike, cue: ArrayLike) -> float:
     """Root-mean-square of ``cue − reference`` (two 1-D series of the same length).
 
@@ -79,17 +105,32 @@ def rms_error(reference: ArrayLike, cue: ArrayLike) -> float:
     1.7320508075688772
     """
     v, s = _pair(reference, cue)
-    return float(np.sqrt(np.mean((s - v) ** 2)))
+    return rms(float(np.sum((s - v) ** 2)), v.size)
+
+
+def pearson(cross: float, squares_v: float, squares_s: float, n: int) -> float | None:
+    """Pearson correlation from centred sums: ``Σdv·ds / sqrt(Σdv² Σds²)`` over ``n`` samples.
+
+    ``None`` when the denominator vanishes (a series without variation).
+
+    Examples
+    --------
+    >>> pearson(-2.0, 2.0, 2.0, 3)
+    -1.0
+    """
+    den = math.sqrt(squares_v * squares_s)
+    if den <= 1e-300 * n:
+        return None
+    return float(np.clip(cross / den, -1.0, 1.0))
 
 
 def correlation(reference: ArrayLike, cue: ArrayLike) -> float | None:
     """Pearson correlation of two 1-D series; ``None`` if either series is constant."""
     v, s = _pair(reference, cue)
-    dv, ds = v - v.mean(), s - s.mean()
-    den = math.sqrt(float(dv @ dv) * float(ds @ ds))
-    if den <= 1e-300 * v.size:
+    if is_constant(v) or is_constant(s):
         return None
-    return float(np.clip((dv @ ds) / den, -1.0, 1.0))
+    dv, ds = v - v.mean(), s - s.mean()
+    return pearson(float(dv @ ds), float(dv @ dv), float(ds @ ds), v.size)
 
 
 def delay(reference: ArrayLike, cue: ArrayLike, dt: float, max_delay: float | None = None) -> float | None:
@@ -112,14 +153,36 @@ def delay(reference: ArrayLike, cue: ArrayLike, dt: float, max_delay: float | No
     0.25
     """
     v, s = _pair(reference, cue)
-    dv, ds = v - v.mean(), s - s.mean()
-    if not (np.any(dv) and np.any(ds)):
+    if is_constant(v) or is_constant(s):
         return None
+    dv, ds = v - v.mean(), s - s.mean()
     xc = signal.correlate(ds, dv, mode="full", method="auto")
     lags = signal.correlation_lags(ds.size, dv.size, mode="full")
     if max_delay is not None:
-        keep = np.abs(lags) <= int(round(max_delay / dt))
+        keep = np.abs(lags) <= max_lag(max_delay, dt)
         xc, lags = xc[keep], lags[keep]
+    return peak_lag(xc, lags, dt)
+
+
+def max_lag(max_delay: float, dt: float) -> int:
+    """The largest lag searched, in samples: ``round(max_delay/dt)``."""
+    return int(round(max_delay / dt))
+
+
+def peak_lag(xc: np.ndarray, lags: np.ndarray, dt: float) -> float:
+    """The lag (s) of a cross-correlation's peak, refined by a parabola through it and its neighbours.
+
+    Parameters
+    ----------
+    xc : (L,) the cross-correlation ``Σ_i ds_i·dv_(i−k)`` of the mean-removed series at ``lags``.
+    lags : (L,) consecutive lags ``k``, samples.
+    dt : sample interval, s.
+
+    Examples
+    --------
+    >>> peak_lag(np.array([1.0, 3.0, 2.0]), np.array([-1, 0, 1]), 0.1)
+    0.016666666666666666
+    """
     i = int(np.argmax(xc))
     shift = 0.0
     if 0 < i < xc.size - 1:
@@ -158,28 +221,52 @@ def false_cue_events(reference: ArrayLike, cue: ArrayLike, t: ArrayLike, thresho
     if not threshold >= 0.0:
         raise ConfigError(f"threshold: must be non-negative, got {threshold!r}")
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    bad = (np.abs(s) > threshold) & (np.sign(s) != np.sign(v))
-    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)  # ends exclusive
-    events = []
-    for a, b in zip(starts[:MAX_EVENTS], ends[:MAX_EVENTS], strict=True):
-        seg = s[a:b]
-        events.append(
-            {
-                "start_s": float(t[a]),
-                "end_s": float(t[b - 1] + dt),
-                "duration_s": float((b - a) * dt),
-                "peak": float(seg[np.argmax(np.abs(seg))]),
-            }
-        )
+    bad = false_cue_mask(v, s, threshold)
+    starts, ends = runs(bad)
+    events = [
+        false_cue_event(float(t[a]), float(t[b - 1]), int(b - a), dt, peak_of(s[a:b]))
+        for a, b in zip(starts[:MAX_EVENTS], ends[:MAX_EVENTS], strict=True)
+    ]
+    return false_cue_result(int(starts.size), int(bad.sum()), v.size, dt, threshold, events)
+
+
+def false_cue_mask(reference: np.ndarray, cue: np.ndarray, threshold: float) -> np.ndarray:
+    """Where ``|cue| > threshold`` with a sign other than the reference's (elementwise, any shape)."""
+    return (np.abs(cue) > threshold) & (np.sign(cue) != np.sign(reference))
+
+
+def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and (exclusive) ends of the runs of True in a 1-D mask.
+
+    Examples
+    --------
+    >>> [a.tolist() for a in runs(np.array([True, False, True, True]))]
+    [[0, 2], [1, 4]]
+    """
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+
+
+def peak_of(segment: np.ndarray) -> float:
+    """The value of largest magnitude (the first of equal ones)."""
+    return float(segment[np.argmax(np.abs(segment))])
+
+
+def false_cue_event(start_s: float, last_s: float, samples: int, dt: float, peak: float) -> dict:
+    """One listed false-cue event: from its first sample's time to the end of its last sample."""
+    return {"start_s": start_s, "end_s": float(last_s + dt), "duration_s": float(samples * dt), "peak": peak}
+
+
+def false_cue_result(count: int, samples: int, n: int, dt: float, threshold: float, events: list[dict]) -> dict:
+    """The :func:`false_cue_events` dict of an axis with ``count`` events over ``samples`` of ``n`` samples."""
     return {
-        "count": int(starts.size),
-        "samples": int(bad.sum()),
-        "total_duration_s": float(bad.sum() * dt),
-        "fraction": float(bad.mean()),
+        "count": count,
+        "samples": samples,
+        "total_duration_s": float(samples * dt),
+        "fraction": samples / n,
         "threshold": float(threshold),
         "events": events,
-        "events_truncated": bool(starts.size > MAX_EVENTS),
+        "events_truncated": bool(count > MAX_EVENTS),
     }
 
 
@@ -196,30 +283,69 @@ def _model(perception: VestibularModel | str | None) -> VestibularModel | None:
     return vestibular_model(perception) if isinstance(perception, str) else perception
 
 
-def _series(vehicle: VehicleMotion, simulator: VehicleMotion, model: VestibularModel | None, gravity: float) -> dict:
-    """Deviation-from-rest (N, 6) series of both, raw and (with a model) perceived."""
+def perceived_matrix(
+    model: VestibularModel, motion: VehicleMotion, state: PerceptionState | None = None, dt: float | None = None
+) -> np.ndarray:
+    """(N, 6) perceived ``[fx, fy, fz, p, q, r]`` of a motion (:func:`~motionbase.cueing.perception.perceive`).
+
+    Parameters
+    ----------
+    state : PerceptionState, optional
+        Start from it and leave the final state in it (updated in place), so that consecutive
+        chunks of a series give the whole series' output (``perceive`` keeps its state to itself).
+        Default at rest in 1 g (:func:`~motionbase.cueing.perception.initial_state`).
+    dt : float, optional
+        The sample interval (with ``state``; a chunk may have one sample); default from ``motion.t``.
+    """
+    dt = uniform_dt(motion.t) if dt is None else dt
+    b = model.bank(dt)
+    s = initial_state(model, dt) if state is None else state
+    inputs = np.ascontiguousarray(_matrix(motion))
+    out = np.empty_like(inputs)
+    bank_kernel(b.phi, b.gamma_prev, b.gamma_now, b.c, b.du, s.x, s.u, inputs, out)
+    return out
+
+
+def deviation_series(
+    vehicle: VehicleMotion,
+    simulator: VehicleMotion,
+    model: VestibularModel | None,
+    gravity: float,
+    states: tuple[PerceptionState, PerceptionState] | None = None,
+    dt: float | None = None,
+) -> dict:
+    """Deviation-from-rest (N, 6) series of both, raw and (with a model) perceived.
+
+    ``states`` (vehicle's, simulator's) and ``dt``: carried through :func:`perceived_matrix`, for a chunk.
+    """
     rest = rest_input(gravity)
     out = {"raw": (_matrix(vehicle) - rest, _matrix(simulator) - rest)}
     if model is not None:
         prest = rest_output(model, gravity)
-        pv, ps = perceive(model, vehicle), perceive(model, simulator)
+        sv, ss = (None, None) if states is None else states
         out["perceived"] = (
-            np.concatenate([pv.specific_force, pv.angular_velocity], axis=1) - prest,
-            np.concatenate([ps.specific_force, ps.angular_velocity], axis=1) - prest,
+            perceived_matrix(model, vehicle, sv, dt) - prest,
+            perceived_matrix(model, simulator, ss, dt) - prest,
         )
     return out
 
 
-def _metrics(v: np.ndarray, s: np.ndarray, dt: float, max_delay: float | None) -> dict:
-    d = delay(v, s, dt, max_delay)
+def axis_metrics(
+    rms_value: float, correlation_value: float | None, delay_value: float | None, dt: float, max_delay: float | None
+) -> dict:
+    """One axis's entry of :func:`cue_quality` from its RMS error, correlation and delay."""
     # A peak on the edge of the search window means "at least this much": step-like cues have no sharp peak.
-    at_limit = d is not None and max_delay is not None and abs(d) >= max_delay - dt
+    at_limit = delay_value is not None and max_delay is not None and abs(delay_value) >= max_delay - dt
     return {
-        "rms_error": rms_error(v, s),
-        "correlation": correlation(v, s),
-        "delay_s": d,
+        "rms_error": rms_value,
+        "correlation": correlation_value,
+        "delay_s": delay_value,
         "delay_at_search_limit": at_limit,
     }
+
+
+def _metrics(v: np.ndarray, s: np.ndarray, dt: float, max_delay: float | None) -> dict:
+    return axis_metrics(rms_error(v, s), correlation(v, s), delay(v, s, dt, max_delay), dt, max_delay)
 
 
 def _perceived_series(name: str, value: ArrayLike) -> np.ndarray:
@@ -240,9 +366,38 @@ def _six_per_axis(name: str, value: ArrayLike, positive: bool) -> np.ndarray:
     return a
 
 
-def _threshold_rms(error: np.ndarray, thresholds: np.ndarray, weights: np.ndarray) -> float:
-    """``Σ_i w_i·RMS(error_i)/θ_i`` of an (N, 6) error series."""
-    return float(np.sum(weights * np.sqrt(np.mean(error**2, axis=0)) / thresholds))
+def _threshold_rms(mean_square: np.ndarray, thresholds: np.ndarray, weights: np.ndarray) -> float:
+    """``Σ_i w_i·RMS(error_i)/θ_i`` from the (6,) mean squares of an error series."""
+    return float(np.sum(weights * np.sqrt(mean_square) / thresholds))
+
+
+def score_from_mean_squares(
+    error_mean_square: ArrayLike,
+    rest_mean_square: ArrayLike,
+    thresholds: ArrayLike,
+    weights: ArrayLike = SCORE_WEIGHTS,
+) -> float:
+    """:func:`cue_score` from the per-axis mean squares ``mean((ŝ − â)²)`` and ``mean((â_rest − â)²)``.
+
+    Raises
+    ------
+    DataError
+        The vehicle never leaves rest (see :func:`cue_score`).
+    ConfigError
+        Thresholds or weights as in :func:`cue_score`.
+    """
+    thr = _six_per_axis("thresholds", thresholds, positive=True)
+    w = _six_per_axis("weights", weights, positive=False)
+    if not np.any(w > 0.0):
+        raise ConfigError("weights: at least one must be positive")
+    # The motionless simulator's error, by the very expression of the numerator: ŝ = â_rest gives den / den.
+    den = _threshold_rms(np.asarray(rest_mean_square, dtype=float), thr, w)
+    if not den > SCORE_REST_TOLERANCE * float(w.sum()):
+        raise DataError(
+            "vehicle_perceived: the vehicle's perceived motion never leaves the rest response, "
+            "so there is nothing to cue and the score is undefined (its denominator is 0)"
+        )
+    return _threshold_rms(np.asarray(error_mean_square, dtype=float), thr, w) / den
 
 
 def cue_score(
@@ -324,23 +479,16 @@ def cue_score(
     r = np.asarray(rest_perceived, dtype=float)
     if r.shape not in ((6,), a.shape) or not np.all(np.isfinite(r)):
         raise DataError(f"rest_perceived: must be 6 finite numbers or a series of shape {a.shape}, got {r.shape}")
-    thr = _six_per_axis("thresholds", thresholds, positive=True)
-    w = _six_per_axis("weights", weights, positive=False)
-    if not np.any(w > 0.0):
-        raise ConfigError("weights: at least one must be positive")
-    # The motionless simulator's error, by the very expression of the numerator: ŝ = â_rest gives den / den.
-    den = _threshold_rms(np.broadcast_to(r, a.shape) - a, thr, w)
-    if not den > SCORE_REST_TOLERANCE * float(w.sum()):
-        raise DataError(
-            "vehicle_perceived: the vehicle's perceived motion never leaves the rest response, "
-            "so there is nothing to cue and the score is undefined (its denominator is 0)"
-        )
-    return _threshold_rms(s - a, thr, w) / den
+    rest_ms = np.mean((np.broadcast_to(r, a.shape) - a) ** 2, axis=0)
+    return score_from_mean_squares(np.mean((s - a) ** 2, axis=0), rest_ms, thresholds, weights)
 
 
-def _perceived_matrix(model: VestibularModel, motion: VehicleMotion) -> np.ndarray:
-    p = perceive(model, motion)
-    return np.concatenate([p.specific_force, p.angular_velocity], axis=1)
+def at_rest(t: np.ndarray, gravity: float = STANDARD_GRAVITY) -> VehicleMotion:
+    """A motion at rest in 1 g over the samples ``t`` (the score's rest response is the model's answer to it)."""
+    n = t.size
+    rest = np.tile(rest_input(gravity), (n, 1))
+    zeros = np.zeros((n, 3))
+    return VehicleMotion(t, rest[:, :3], rest[:, 3:], zeros, zeros)
 
 
 def _score(model: VestibularModel, vehicle: VehicleMotion, simulator: VehicleMotion, gravity: float) -> float | None:
@@ -350,15 +498,11 @@ def _score(model: VestibularModel, vehicle: VehicleMotion, simulator: VehicleMot
     kernel as the cue: a simulator that does not move then scores exactly 1 (the constant
     :func:`rest_output` differs from that run by rounding).
     """
-    n = vehicle.t.size
-    rest = np.tile(rest_input(gravity), (n, 1))
-    zeros = np.zeros((n, 3))
-    at_rest = VehicleMotion(vehicle.t, rest[:, :3], rest[:, 3:], zeros, zeros)
     try:
         return cue_score(
-            _perceived_matrix(model, vehicle),
-            _perceived_matrix(model, simulator),
-            _perceived_matrix(model, at_rest),
+            perceived_matrix(model, vehicle),
+            perceived_matrix(model, simulator),
+            perceived_matrix(model, at_rest(vehicle.t, gravity)),
             model.thresholds,
         )
     except DataError:
@@ -369,7 +513,7 @@ def cue_quality(
     vehicle: VehicleMotion,
     simulator: VehicleMotion,
     perception: VestibularModel | str | None = DEFAULT_MODEL,
-    max_delay: float | None = 2.0,
+    max_delay: float | None = DEFAULT_MAX_DELAY,
     gravity: float = STANDARD_GRAVITY,
 ) -> dict:
     """Per-axis RMS error, correlation and delay of a simulator cue against the vehicle's motion.
@@ -398,7 +542,7 @@ def cue_quality(
     """
     _check_pair(vehicle, simulator)
     model = _model(perception)
-    series = _series(vehicle, simulator, model, gravity)
+    series = deviation_series(vehicle, simulator, model, gravity)
     dt = vehicle.dt
     out: dict = {
         axis: {kind: _metrics(v[:, j], s[:, j], dt, max_delay) for kind, (v, s) in series.items()}
@@ -443,7 +587,7 @@ def false_cues(
         thr = np.asarray(thresholds, dtype=float)
         if thr.shape != (6,) or not np.all(thr >= 0.0):
             raise ConfigError("thresholds: must be 6 non-negative numbers [fx, fy, fz, p, q, r]")
-    series = _series(vehicle, simulator, model, gravity)
+    series = deviation_series(vehicle, simulator, model, gravity)
     return {
         axis: {kind: false_cue_events(v[:, j], s[:, j], vehicle.t, float(thr[j])) for kind, (v, s) in series.items()}
         for j, axis in enumerate(AXES)

@@ -16,6 +16,13 @@ The perceived cues are computed when the report is built, from the vehicle
 and simulator columns of the cue table, so every cue run has them, whenever it
 was written.
 
+A long table is read bounded (:func:`read_cue_table`): only the columns the
+report draws, and above :data:`REPORT_ROWS` rows every k-th row only, batch by
+batch, so the report of a 10⁷-row run takes the memory of a 2·10⁵-row one.  The
+tables (use, violations, quality, false cues) come from ``summary.json``, which
+holds the whole run's; the plots and the perceived cues (filtered at the
+decimated interval) show the rows read, and the headline says so.
+
 The demo (:func:`motionbase.experiments.demo.run_demo`) writes a cue run too,
 with the closed loop's results added: the columns ``error_1..6`` (m, the
 tracking-error panel), ``measured_length_1..6`` (m, against the desired
@@ -26,13 +33,18 @@ the summary's ``tracking`` and ``run_time_s`` (tables of their own).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from motionbase.cueing import quality as cq
 from motionbase.cueing.perception import AXES, DEFAULT_MODEL, VestibularModel, perceive, rest_output, vestibular_model
+from motionbase.cueing.pipeline import CUE_COLUMNS
 from motionbase.cueing.washout import load_washout
 from motionbase.cueing.washout import parameters as washout_parameters
 from motionbase.errors import ConfigError, DataError, MotionbaseError
@@ -75,6 +87,8 @@ from motionbase.report.tables import (
 
 __all__ = [
     "AXIS_UNITS",
+    "REPORT_ROWS",
+    "CueTable",
     "FALSE_CUE_COLOUR",
     "LIMIT_UNITS",
     "TRACKING_LABELS",
@@ -87,6 +101,7 @@ __all__ = [
     "motion_panels",
     "perceived_panels",
     "perception_name",
+    "read_cue_table",
     "vehicle_attitude",
     "washout_table",
 ]
@@ -95,6 +110,114 @@ __all__ = [
 FALSE_CUE_COLOUR = "rgba(214, 39, 40, 0.18)"
 #: Column suffixes of the cue axes, in the order of :data:`motionbase.cueing.perception.AXES`.
 _CUE_NAMES = ("f_x", "f_y", "f_z", "p", "q", "r")
+#: Rows at most (about) that a report reads of a cue table; a longer one is read every k-th row.  The
+#: plots show no more than a few thousand points per trace after all, and 2·10⁵ rows of the ~50 columns
+#: are ~80 MB: the report of any run stays far below 1 GB.
+REPORT_ROWS = 200_000
+#: Rows per batch of a long table's bounded read (~5 MB of the columns read).
+_BATCH_ROWS = 16_384
+#: The columns a report reads: the pipeline's and the demo's closed loop (``motion_panels``).
+_REPORT_COLUMNS = frozenset(
+    [*CUE_COLUMNS, *(f"{stem}_{j}" for stem in ("error", "measured_length", "current") for j in range(1, 7))]
+)
+
+
+@dataclass(frozen=True)
+class CueTable:
+    """A cue table as the report reads it: ``frame`` (every ``step``-th of the file's ``rows`` rows)."""
+
+    frame: pd.DataFrame
+    rows: int
+    step: int
+
+
+def read_cue_table(path: Path, max_rows: int | None = None) -> CueTable:
+    """A run's cue table, bounded: the whole file up to ``max_rows`` rows, else every k-th row of the report's columns.
+
+    Up to ``max_rows`` the frame is :func:`~motionbase.report.tables.read_table`'s, all
+    columns.  Above, ``k = ceil(rows/max_rows)`` and the rows ``0, k, 2k, …`` of the
+    columns the report reads are kept, the file read batch by batch (Parquet row groups,
+    CSV chunks); ``t`` is checked over every row (finite, increasing), the other columns
+    over the rows kept.  ``max_rows`` defaults to :data:`REPORT_ROWS`.
+
+    Raises
+    ------
+    DataError
+        The file cannot be read, or ``t`` is non-finite or does not increase (naming the row).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "cue.parquet"
+    ...     pd.DataFrame({"t": np.arange(10.0), "length_1": np.ones(10), "note": 1}).to_parquet(path)
+    ...     table = read_cue_table(path, max_rows=4)
+    >>> table.rows, table.step, table.frame["t"].tolist(), list(table.frame.columns)
+    (10, 3, [0.0, 3.0, 6.0, 9.0], ['t', 'length_1'])
+    """
+    try:
+        rows = pq.ParquetFile(path).metadata.num_rows if path.suffix == ".parquet" else _csv_rows(path)
+    except Exception as err:  # pyarrow raises many kinds; all mean "unreadable"
+        raise DataError(f"{path}: cannot read: {err}") from None
+    step = max(1, math.ceil(rows / (REPORT_ROWS if max_rows is None else max_rows)))
+    if step == 1:
+        frame = read_table(path)
+        return CueTable(frame, len(frame), 1)  # len: a CSV's line count may include blank lines
+    try:
+        batches = _parquet_batches(path) if path.suffix == ".parquet" else _csv_batches(path)
+        parts, offset, last_t = [], 0, -math.inf
+        for t, rows_of in batches:
+            last_t = _check_t(t, offset, last_t, path)
+            parts.append(rows_of(np.arange((-offset) % step, t.size, step)))  # a copy of the rows kept only
+            offset += t.size
+    except DataError:
+        raise
+    except Exception as err:  # pyarrow and pandas raise many kinds; all mean "unreadable"
+        raise DataError(f"{path}: cannot read: {err}") from None
+    return CueTable(pd.concat(parts, ignore_index=True), rows, step)
+
+
+def _csv_rows(path: Path) -> int:
+    """Data rows of a CSV file: its lines less the header, counted in blocks."""
+    lines, last = 0, b"\n"
+    with path.open("rb") as f:
+        while block := f.read(1 << 20):
+            lines += block.count(b"\n")
+            last = block[-1:]
+    return max(lines + (last != b"\n") - 1, 0)  # a last line without its newline counts too
+
+
+_Batch = tuple[np.ndarray | None, Callable[[np.ndarray], pd.DataFrame]]  # its t (None: no column), rows by index
+
+
+def _parquet_batches(path: Path) -> Iterator[_Batch]:
+    # No pre-buffering: with it pyarrow reads ahead every row group's columns, i.e. the whole file.
+    file = pq.ParquetFile(path, pre_buffer=False)
+    names = [n for n in file.schema_arrow.names if n in _REPORT_COLUMNS]
+    for batch in file.iter_batches(batch_size=_BATCH_ROWS, columns=names):
+        t = batch.column("t").to_numpy(zero_copy_only=False).astype(float) if "t" in names else None
+        yield t, lambda keep, b=batch: b.take(pa.array(keep)).to_pandas()
+
+
+def _csv_batches(path: Path) -> Iterator[_Batch]:
+    for chunk in pd.read_csv(path, chunksize=_BATCH_ROWS, usecols=lambda name: name in _REPORT_COLUMNS):
+        t = chunk["t"].to_numpy(dtype=float) if "t" in chunk.columns else None
+        yield t, lambda keep, c=chunk: c.iloc[keep].reset_index(drop=True)
+
+
+def _check_t(t: np.ndarray | None, offset: int, last_t: float, path: Path) -> float:
+    """Check one batch's ``t`` (finite, increasing from the last batch's ``last_t``); its last value."""
+    if t is None:
+        raise DataError(f"{path}: missing column 't'")
+    if t.size == 0:
+        return last_t
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise DataError(f"{path}: column 't': non-finite value at row {offset + int(bad[0])}")
+    steps = np.diff(np.concatenate([[last_t], t]))
+    if not np.all(steps > 0):
+        raise DataError(f"{path}: column 't': must increase, fails at row {offset + int(np.argmin(steps > 0))}")
+    return float(t[-1])
 
 
 def motion_panels(
@@ -378,7 +501,8 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
     path = table_path(run_dir, "cue")
     if path is None:
         raise DataError(f"{run_dir}: no cue.parquet or cue.csv")
-    frame = read_table(path)
+    table = read_cue_table(path)
+    frame = table.frame
     if len(frame) == 0:
         raise DataError(f"{path}: no rows")
     t = columns(frame, ["t"], path)[:, 0]
@@ -410,7 +534,7 @@ def cue_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         panels=panels,
         tables=tuple(tables),
         config=tuple(_config_tables(run_dir, path, summary, r)),
-        headline=_cue_headline(summary, t),
+        headline=_cue_headline(summary, t, table.rows, table.step),
         source_dir=str(run_dir),
     )
 
@@ -451,10 +575,13 @@ _SHOWN = {
 }
 
 
-def _cue_headline(summary: dict, t: np.ndarray) -> tuple:
+def _cue_headline(summary: dict, t: np.ndarray, rows: int | None = None, step: int = 1) -> tuple:
+    """The headline; ``t`` the rows read, every ``step``-th of the table's ``rows`` (:func:`read_cue_table`)."""
     out = [("duration", f"{t[-1] - t[0]:g} s", "")]
     if len(t) > 1:
-        out.append(("samples", f"{len(t)} at {1 / np.median(np.diff(t)):.4g} Hz", ""))
+        count = len(t) if rows is None else rows
+        shown = "" if step == 1 else f" (plotted: every {step}th, {len(t)})"
+        out.append(("samples", f"{count} at {step / np.median(np.diff(t)):.4g} Hz{shown}", ""))
     violations = summary.get("violations", [])
     out.append(
         (

@@ -38,7 +38,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import AfterValidator, BeforeValidator, Discriminator, Field, Tag, field_validator
 
 from motionbase.cueing.filters import ContinuousFilter
-from motionbase.presets.schema import FiniteFloat, Spec
+from motionbase.presets.schema import FiniteFloat, Spec, per_item, ranged
 
 __all__ = ["DEFAULT_TILT_RATE_LIMIT_DEG_S", "WashoutSpec"]
 
@@ -51,32 +51,37 @@ DEFAULT_TILT_RATE_LIMIT_DEG_S = 3.0
 
 # Scale factors on the vehicle's motion: 0 switches an axis's cue off, 1 passes it unscaled; a washout scales
 # down, and amplifying a vehicle's motion more than 2x is beyond any published classical-washout setting.
-Gain = Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False)]
+Gain = Annotated[
+    float, ranged(0.0, 2.0, "", "a washout scales the vehicle's motion down; no published setting amplifies it 2x")
+]
 # Limit on the scaled specific-force deviation from 1 g, m/s²: 10 g (98 m/s²) is beyond any vehicle a
 # simulator reproduces, so a larger value is a unit slip.
-SpecificForceLimit = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+SpecificForceLimit = Annotated[
+    float, ranged(0.0, 100.0, "m/s²", "10 g is beyond any vehicle a simulator reproduces", lo_open=True)
+]
 # Limit on the scaled body rates, °/s: above twice the fastest aerobatic roll rate (about 420 °/s) it
 # never engages.
-AngularVelocityLimit = Annotated[float, Field(gt=0.0, le=1000.0, allow_inf_nan=False)]
+AngularVelocityLimit = Annotated[
+    float, ranged(0.0, 1000.0, "deg/s", "above twice the fastest aerobatic roll rate it never engages", lo_open=True)
+]
 # Tilt-coordination rate limit, °/s: meant to stay below the pilot's rotation threshold (~3 °/s); above
 # 30 °/s the tilt itself is felt as a rotation and tilt coordination defeats its purpose.
-TiltRateLimit = Annotated[float, Field(gt=0.0, le=30.0, allow_inf_nan=False)]
+TiltRateLimit = Annotated[
+    float, ranged(0.0, 30.0, "deg/s", "above 30 °/s the tilt itself is felt as a rotation", lo_open=True)
+]
 # Natural and break frequencies, rad/s: washout and tilt filters break at 0.1-10 rad/s; 100 rad/s (16 Hz)
 # is beyond any motion platform's bandwidth.
-Frequency = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+Frequency = Annotated[
+    float, ranged(0.0, 100.0, "rad/s", "100 rad/s (16 Hz) is beyond any motion platform's bandwidth", lo_open=True)
+]
 # Damping ratio: 0.3-2 in practice; beyond 10 a second-order filter is two first-order ones far apart.
-Damping = Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)]
+Damping = Annotated[
+    float, ranged(0.0, 10.0, "", "beyond 10 a second-order filter is two first-order ones far apart", lo_open=True)
+]
 # Gravity, m/s²: any planetary surface (Jupiter's is 24.8); 100 or more is a unit slip (cm/s²).
-Gravity = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
-
-
-def _all_axes(value: object) -> object:
-    """Three numbers (x, y, z), or one standing for all three axes."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return [value] * 3
-    if not (isinstance(value, list) and len(value) == 3):
-        raise ValueError("must be 3 numbers (x, y, z) or one for all axes")
-    return value
+Gravity = Annotated[
+    float, ranged(0.0, 100.0, "m/s²", "Jupiter's is 24.8; 100 or more is a unit slip (cm/s²)", lo_open=True)
+]
 
 
 def _one_coefficient(value: object) -> object:
@@ -91,9 +96,10 @@ def _one_form(value: list) -> list:
 
 
 # Three numbers (x, y, z), or one for all axes.
-Gains = Annotated[list[Gain], BeforeValidator(_all_axes)]
-SpecificForceLimits = Annotated[list[SpecificForceLimit], BeforeValidator(_all_axes)]
-AngularVelocityLimits = Annotated[list[AngularVelocityLimit], BeforeValidator(_all_axes)]
+_THREE = "must be 3 numbers (x, y, z) or one for all axes"
+Gains = Annotated[list[Gain], per_item(Gain, 3, "x, y, z", _THREE)]
+SpecificForceLimits = Annotated[list[SpecificForceLimit], per_item(SpecificForceLimit, 3, "x, y, z", _THREE)]
+AngularVelocityLimits = Annotated[list[AngularVelocityLimit], per_item(AngularVelocityLimit, 3, "x, y, z", _THREE)]
 # Polynomial coefficients, highest power first, or a list of factor polynomials multiplied together.  No
 # range: each filter is checked for properness, stability and its zeros at s = 0 instead.
 Polynomial = Annotated[

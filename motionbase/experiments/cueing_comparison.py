@@ -46,7 +46,7 @@ from motionbase.cueing import algorithm
 from motionbase.cueing.perception import AXES, DEFAULT_MODEL, perceive, rest_output, vestibular_model
 from motionbase.cueing.pipeline import CueRun, cue_run_from_platform, cue_summary
 from motionbase.errors import ConfigError
-from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_atomic, write_json
+from motionbase.io import SUMMARY_FILE, run_directory, write_atomic, write_json
 from motionbase.motion import VehicleMotion, resample_uniform
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
@@ -546,6 +546,7 @@ def run_cueing_comparison(
     sample_rate_hz: float = SAMPLE_RATE_HZ,
     progress: Callable[[str, float], None] | None = None,
     report: bool = True,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Run every algorithm on every scenario on one rig; write the table, the figures, the summary and the report.
 
@@ -563,6 +564,7 @@ def run_cueing_comparison(
     sample_rate_hz : rate of the flights and the cueing, Hz.
     progress : optional callable(stage, fraction of the whole study).
     report : also write ``report.html`` (:func:`motionbase.report.build.build_report`).
+    force : replace an existing run in ``out_dir`` (:func:`motionbase.io.run_directory`; else it is refused).
 
     Returns
     -------
@@ -586,42 +588,44 @@ def run_cueing_comparison(
             raise ConfigError(f"specs: {name!r} is not a chosen algorithm (chosen: {', '.join(chosen)})")
     duration = _positive("duration_s", duration_s, "seconds")
     rate = _positive("sample_rate_hz", sample_rate_hz, "Hz")
-    out = prepare_out_dir(out_dir)
-    rig_model = load_stewart_rig(rig)
-    entries = [next(a for a in ALGORITHMS if a.name == name) for name in chosen]
-    # Loaded before flying (a bad spelling fails at once) and bound to the rig once (a solver is built once).
-    models = {e.name: algorithm.for_rig(load_model(e, rig_model.name, specs.get(e.name)), rig_model) for e in entries}
-    progress = progress or _no_progress
-    started = time.perf_counter()
-    rows, runs = _run_all(chosen_scenarios, models, rig_model, rate, duration, progress)
-    wall = time.perf_counter() - started
-    progress("figures", 1.0)
-    write_table(out / "table.csv", rows)
-    frame = perceived_frame(runs)
-    write_atomic(out / "perceived.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
-    summary = {
-        "kind": KIND,
-        "experiment": "cueing-comparison (issue 11 item 6; after Nahon & Reid 1990)",
-        "rig": rig_model.name,
-        "sample_rate_hz": rate,
-        "duration_cap_s": duration,
-        "perception": DEFAULT_MODEL,
-        "scenarios": [
-            {"name": s, "description": BUILT_IN_SCENARIOS[s].description, "duration_s": _run_length(rows, s)}
-            for s in chosen_scenarios
-        ],
-        "algorithms": [_algorithm_record(e, models[e.name], rig_model.name, specs.get(e.name)) for e in entries],
-        "columns": list(TABLE_COLUMNS),
-        "rows": rows,
-        "winners": winners(rows),
-        **done_when(rows),
-        "simulation_wall_s": wall,
-        "figures": write_figures(out, frame, rows, rig_model.name),
-        "python": _platform.python_version(),
-    }
-    write_json(out / SUMMARY_FILE, summary)
-    if report:
-        from motionbase.report.build import build_report
+    with run_directory(out_dir, force=force) as out:
+        rig_model = load_stewart_rig(rig)
+        entries = [next(a for a in ALGORITHMS if a.name == name) for name in chosen]
+        # Loaded before flying (a bad spelling fails at once) and bound to the rig once (a solver is built once).
+        models = {
+            e.name: algorithm.for_rig(load_model(e, rig_model.name, specs.get(e.name)), rig_model) for e in entries
+        }
+        progress = progress or _no_progress
+        started = time.perf_counter()
+        rows, runs = _run_all(chosen_scenarios, models, rig_model, rate, duration, progress)
+        wall = time.perf_counter() - started
+        progress("figures", 1.0)
+        write_table(out / "table.csv", rows)
+        frame = perceived_frame(runs)
+        write_atomic(out / "perceived.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
+        summary = {
+            "kind": KIND,
+            "experiment": "cueing-comparison (issue 11 item 6; after Nahon & Reid 1990)",
+            "rig": rig_model.name,
+            "sample_rate_hz": rate,
+            "duration_cap_s": duration,
+            "perception": DEFAULT_MODEL,
+            "scenarios": [
+                {"name": s, "description": BUILT_IN_SCENARIOS[s].description, "duration_s": _run_length(rows, s)}
+                for s in chosen_scenarios
+            ],
+            "algorithms": [_algorithm_record(e, models[e.name], rig_model.name, specs.get(e.name)) for e in entries],
+            "columns": list(TABLE_COLUMNS),
+            "rows": rows,
+            "winners": winners(rows),
+            **done_when(rows),
+            "simulation_wall_s": wall,
+            "figures": write_figures(out, frame, rows, rig_model.name),
+            "python": _platform.python_version(),
+        }
+        write_json(out / SUMMARY_FILE, summary)
+        if report:
+            from motionbase.report.build import build_report
 
-        build_report(out)
-    return summary
+            build_report(out)
+        return summary

@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import math
 import platform as _platform
+import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -40,7 +41,7 @@ import pandas as pd
 from motionbase.errors import ConfigError
 from motionbase.experiments import hydraulic_montecarlo_analysis as analysis
 from motionbase.hydraulic.plants import PlantKind
-from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_text
+from motionbase.io import SUMMARY_FILE, run_directory, write_text
 from motionbase.sweep.hydraulic_run import CONTROLLERS as CONTROLLER_CHOICES
 
 __all__ = [
@@ -473,14 +474,15 @@ def run_hydraulic_montecarlo(
     tolerance_mm: float = TOLERANCE_MM,
     progress: Callable[[str, float], None] | None = None,
     report: bool = True,
+    force: bool = False,
 ) -> dict:
     """Run the Monte-Carlo study and write its table, summary, figures and report.
 
     Parameters
     ----------
     out_dir : folder for ``variants.parquet``, ``summary.json`` (``"kind": "hydraulic-montecarlo"``),
-        the figures and ``report.html``; variants already computed there with the same key are
-        reused by the engine.
+        the figures and ``report.html``; when it holds a previous run (replaced with ``force``), the
+        variants it computed with the same key are reused by the engine.
     variants : Monte-Carlo draws of the machine; each runs under every controller (so
         ``variants × len(controllers)`` runs).
     duration_s : length of each run along paper 002's eq. 53 trajectory, s.
@@ -494,6 +496,7 @@ def run_hydraulic_montecarlo(
     tolerance_mm : the tolerance on e_p, mm (:data:`TOLERANCE_MM`, :data:`TOLERANCE_REASON`).
     progress : optional callable(stage: str, fraction: float) of the whole study.
     report : also write ``report.html`` (:func:`motionbase.report.build.build_report`).
+    force : replace an existing run in ``out_dir`` (:func:`motionbase.io.run_directory`; else it is refused).
 
     Returns
     -------
@@ -510,70 +513,77 @@ def run_hydraulic_montecarlo(
     bad = [k for k, v in spreads.items() if not isinstance(v, Spread)]
     if bad:
         raise ConfigError(f"spreads: {bad[0]}: must be a Spread, got {type(spreads[bad[0]]).__name__}")
-    out = prepare_out_dir(out_dir)
-    from motionbase.experiments.hydraulic_montecarlo_report import write_figures
-    from motionbase.sweep.engine import run_sweep
-    from motionbase.sweep.spec import SweepSpec
+    with run_directory(out_dir, force=force) as out:
+        from motionbase.experiments.hydraulic_montecarlo_report import write_figures
+        from motionbase.sweep.engine import run_sweep
+        from motionbase.sweep.spec import SweepSpec
+        from motionbase.sweep.store import VARIANTS_FILE
 
-    spec = SweepSpec.from_dict(
-        study_spec(
-            variants=variants, duration_s=duration_s, seed=seed, plant=plant, controllers=names, spreads=spreads
-        ),
-        KIND,
-    )
-    started = time.perf_counter()
-    table, engine = run_sweep(
-        spec, out, scheduler=scheduler, workers=workers, progress=_engine_progress(progress), kind=KIND
-    )
-    sweep_wall = time.perf_counter() - started
-    if progress is not None:
-        progress("statistics", 0.95)
-    stats = study_summary(table, parameters=tuple(spreads), tolerance_mm=tolerance_mm, seed=seed)
-    engine = dict(engine) if isinstance(engine, Mapping) else {}
-    settings = spec.settings
-    summary = {
-        "kind": KIND,
-        "experiment": "hydraulic-montecarlo (paper 002's error sources drawn together; issue 12)",
-        "plant": plant,
-        "rig": getattr(settings, "rig", "hydraulic-6dof"),
-        "duration_s": float(duration_s),
-        "control_rate_hz": getattr(settings, "control_rate_hz", None),
-        "seed": int(seed),
-        "samples": int(variants),
-        "controllers": list(names),
-        "controller_descriptions": _controller_descriptions(names),
-        "parameters": list(spreads),
-        "spreads": {name: s.to_dict() for name, s in spreads.items()},
-        "held_nominal": [name for name in SPREADS if name not in spreads],
-        "tolerance_reason": TOLERANCE_REASON,
-        **{k: engine[k] for k in ENGINE_COUNTS if k in engine},
-        **stats,
-        "estimators": {
-            "percentiles": "numpy.percentile, linear interpolation (type 7)",
-            "sensitivity": f"first-order index: correlation ratio over {analysis.DEFAULT_BINS} quantile bins, "
-            "Kelley's ε² bias correction, clipped to [0, 1]; 90 % percentile-bootstrap interval "
-            f"({analysis.DEFAULT_BOOTSTRAP} resamples); Spearman's ρ for the direction "
-            "(Saltelli et al., Global Sensitivity Analysis: The Primer, 2008)",
-            "paired": f"per draw, {REFERENCE_CONTROLLER}'s error minus the controller's (same machine, same noise)",
-        },
-        "spec": spec.to_dict(),
-        "sweep": {k: v for k, v in engine.items() if k not in ENGINE_COUNTS},
-        "sweep_wall_s": sweep_wall,
-        "python": _platform.python_version(),
-    }
-    if "wall_s" not in summary:
-        summary["wall_s"] = sweep_wall
-    if progress is not None:
-        progress("figures", 0.97)
-    summary["figures"] = write_figures(out, table, summary)
-    write_text(out / SUMMARY_FILE, json.dumps(analysis.finite_or_none(summary), indent=2, default=str))
-    if report:
+        # The run is written whole into a new directory; the variants the run it
+        # replaces computed are copied in, so that the engine reuses them (same key).
+        previous = Path(out_dir) / VARIANTS_FILE
+        if previous.is_file():
+            shutil.copyfile(previous, out / VARIANTS_FILE)
+
+        spec = SweepSpec.from_dict(
+            study_spec(
+                variants=variants, duration_s=duration_s, seed=seed, plant=plant, controllers=names, spreads=spreads
+            ),
+            KIND,
+        )
+        started = time.perf_counter()
+        table, engine = run_sweep(
+            spec, out, scheduler=scheduler, workers=workers, progress=_engine_progress(progress), kind=KIND
+        )
+        sweep_wall = time.perf_counter() - started
         if progress is not None:
-            progress("report", 0.99)
-        from motionbase.report.build import build_report
+            progress("statistics", 0.95)
+        stats = study_summary(table, parameters=tuple(spreads), tolerance_mm=tolerance_mm, seed=seed)
+        engine = dict(engine) if isinstance(engine, Mapping) else {}
+        settings = spec.settings
+        summary = {
+            "kind": KIND,
+            "experiment": "hydraulic-montecarlo (paper 002's error sources drawn together; issue 12)",
+            "plant": plant,
+            "rig": getattr(settings, "rig", "hydraulic-6dof"),
+            "duration_s": float(duration_s),
+            "control_rate_hz": getattr(settings, "control_rate_hz", None),
+            "seed": int(seed),
+            "samples": int(variants),
+            "controllers": list(names),
+            "controller_descriptions": _controller_descriptions(names),
+            "parameters": list(spreads),
+            "spreads": {name: s.to_dict() for name, s in spreads.items()},
+            "held_nominal": [name for name in SPREADS if name not in spreads],
+            "tolerance_reason": TOLERANCE_REASON,
+            **{k: engine[k] for k in ENGINE_COUNTS if k in engine},
+            **stats,
+            "estimators": {
+                "percentiles": "numpy.percentile, linear interpolation (type 7)",
+                "sensitivity": f"first-order index: correlation ratio over {analysis.DEFAULT_BINS} quantile bins, "
+                "Kelley's ε² bias correction, clipped to [0, 1]; 90 % percentile-bootstrap interval "
+                f"({analysis.DEFAULT_BOOTSTRAP} resamples); Spearman's ρ for the direction "
+                "(Saltelli et al., Global Sensitivity Analysis: The Primer, 2008)",
+                "paired": f"per draw, {REFERENCE_CONTROLLER}'s error minus the controller's (same machine, same noise)",
+            },
+            "spec": spec.to_dict(),
+            "sweep": {k: v for k, v in engine.items() if k not in ENGINE_COUNTS},
+            "sweep_wall_s": sweep_wall,
+            "python": _platform.python_version(),
+        }
+        if "wall_s" not in summary:
+            summary["wall_s"] = sweep_wall
+        if progress is not None:
+            progress("figures", 0.97)
+        summary["figures"] = write_figures(out, table, summary)
+        write_text(out / SUMMARY_FILE, json.dumps(analysis.finite_or_none(summary), indent=2, default=str))
+        if report:
+            if progress is not None:
+                progress("report", 0.99)
+            from motionbase.report.build import build_report
 
-        build_report(out)
-    return summary
+            build_report(out)
+        return summary
 
 
 def _controller_descriptions(names: Sequence[str]) -> dict[str, str]:

@@ -77,7 +77,7 @@ from motionbase.hydraulic.controller import (
 from motionbase.hydraulic.plants import Plant, PlantKind
 from motionbase.hydraulic.plants.mujoco_plant import PendulumPayload
 from motionbase.hydraulic.servovalve import ServovalveParams, force_map
-from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_atomic, write_text
+from motionbase.io import SUMMARY_FILE, run_directory, write_atomic, write_text
 from motionbase.platform.kinematics import ActuatorMotion, actuator_motion
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig, with_payload
@@ -421,6 +421,7 @@ def run_hydraulic_robustness(
     trajectory: TrajectoryParams = TrajectoryParams(),
     control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
     report: bool = True,
+    force: bool = False,
 ) -> list[dict]:
     """Run paper 002's robustness study (Table 1) and write its table, figures and summary.
 
@@ -436,6 +437,7 @@ def run_hydraulic_robustness(
     control_rate_hz : control rate, Hz (the MuJoCo plant needs a whole number of 0.5 ms steps).
     report : also write ``report.html`` (:func:`motionbase.report.build.build_report`: the tables, the figures, the
         per-case errors as linked plots and the rig along the trajectory in 3D).
+    force : replace an existing run in ``out_dir`` (:func:`motionbase.io.run_directory`; else it is refused).
 
     Returns
     -------
@@ -452,79 +454,79 @@ def run_hydraulic_robustness(
         raise ConfigError(f"unknown case {unknown[0]!r}; cases are {', '.join(CASE_NAMES)}")
     if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
         raise ConfigError(f"control_rate_hz must be > 0, got {control_rate_hz!r}")
-    out_dir = prepare_out_dir(out_dir)
-    rig = load_stewart_rig(RIG_PRESET)
-    friction, servovalve = FrictionParams(), ServovalveParams()
-    dt = 1.0 / control_rate_hz
-    motion = robustness_trajectory(rig, trajectory, dt, duration_s)
-    desired = actuator_motion(rig, motion)
-    selected = [c for c in CASES if c.name in names]
-    runs: dict[str, HydraulicRun] = {}
-    rows: list[dict] = []
-    start = time.perf_counter()
-    for i, case in enumerate(selected):
+    with run_directory(out_dir, force=force) as out_dir:
+        rig = load_stewart_rig(RIG_PRESET)
+        friction, servovalve = FrictionParams(), ServovalveParams()
+        dt = 1.0 / control_rate_hz
+        motion = robustness_trajectory(rig, trajectory, dt, duration_s)
+        desired = actuator_motion(rig, motion)
+        selected = [c for c in CASES if c.name in names]
+        runs: dict[str, HydraulicRun] = {}
+        rows: list[dict] = []
+        start = time.perf_counter()
+        for i, case in enumerate(selected):
 
-        def progress_case(frac, i=i, case=case):
-            if progress is not None:
-                progress(f"case {case.name}", (i + frac) / len(selected))
+            def progress_case(frac, i=i, case=case):
+                if progress is not None:
+                    progress(f"case {case.name}", (i + frac) / len(selected))
 
-        t0 = time.perf_counter()
-        run = run_case(
-            case, rig, desired, plant=plant, friction=friction, servovalve=servovalve, progress=progress_case
-        )
-        runs[case.name] = run
-        rows.append(
-            {
-                "case": case.name,
-                "description": case.description(plant),
-                "e_p_mm": run.e_p_mm,
-                "e_v_mm_s": run.e_v_mm_s,
-                "paper_e_p_mm": case.paper_e_p_mm,
-                "paper_e_v_mm_s": case.paper_e_v_mm_s,
-                "max_abs_e_mm": float(np.abs(run.position_error).max() * 1e3),
-                **cartesian_errors(motion, run),
-                "held_fraction": float(run.held.mean()),
-                "saturated_fraction": run.saturated_fraction,
-                "limit_violations": run.limit_violations,
-                "wall_s": time.perf_counter() - t0,
-            }
-        )
-    sim_wall = time.perf_counter() - start
-    _write_tables(out_dir, rows)
-    if progress is not None:
-        progress("figures", 1.0)
-    fig_files = write_figures(out_dir, runs, rows, servovalve, plant)
-    conclusions = check_conclusions({r["case"]: (r["e_p_mm"], r["e_v_mm_s"]) for r in rows})
-    write_case_errors(out_dir / "cases.parquet", runs)
-    summary = {
-        "kind": "hydraulic-robustness",
-        "experiment": "hydraulic-robustness (paper 002 Table 1)",
-        "plant": plant,
-        "rig": RIG_PRESET,
-        "duration_s": float(desired.t[-1] + dt),
-        "control_rate_hz": control_rate_hz,
-        "trajectory": asdict(trajectory),
-        "friction": {k: v for k, v in asdict(friction).items() if k != "packed"},
-        "servovalve": {k: v for k, v in asdict(servovalve).items() if k != "packed"},
-        "gains": {
-            "paper": {"kp": PAPER_NATURAL_FREQUENCY**2, "kv": 2 * PAPER_NATURAL_FREQUENCY},
-            "enlarged": {"kp": ENLARGED_NATURAL_FREQUENCY**2, "kv": 2 * ENLARGED_NATURAL_FREQUENCY},
-        },
-        "controller_friction_mode": "measured",
-        "differences_from_paper": DIFFERENCES_FROM_PAPER,
-        "cases": [{**asdict(c), **r} for c, r in zip(selected, rows)],
-        "conclusions": conclusions,
-        "conclusions_hold": all(v for v in conclusions.values() if v is not None),
-        "simulation_wall_s": sim_wall,
-        "figures": fig_files,
-        "python": _platform.python_version(),
-    }
-    write_text(out_dir / SUMMARY_FILE, json.dumps(summary, indent=2))
-    if report:
-        from motionbase.report.build import build_report
+            t0 = time.perf_counter()
+            run = run_case(
+                case, rig, desired, plant=plant, friction=friction, servovalve=servovalve, progress=progress_case
+            )
+            runs[case.name] = run
+            rows.append(
+                {
+                    "case": case.name,
+                    "description": case.description(plant),
+                    "e_p_mm": run.e_p_mm,
+                    "e_v_mm_s": run.e_v_mm_s,
+                    "paper_e_p_mm": case.paper_e_p_mm,
+                    "paper_e_v_mm_s": case.paper_e_v_mm_s,
+                    "max_abs_e_mm": float(np.abs(run.position_error).max() * 1e3),
+                    **cartesian_errors(motion, run),
+                    "held_fraction": float(run.held.mean()),
+                    "saturated_fraction": run.saturated_fraction,
+                    "limit_violations": run.limit_violations,
+                    "wall_s": time.perf_counter() - t0,
+                }
+            )
+        sim_wall = time.perf_counter() - start
+        _write_tables(out_dir, rows)
+        if progress is not None:
+            progress("figures", 1.0)
+        fig_files = write_figures(out_dir, runs, rows, servovalve, plant)
+        conclusions = check_conclusions({r["case"]: (r["e_p_mm"], r["e_v_mm_s"]) for r in rows})
+        write_case_errors(out_dir / "cases.parquet", runs)
+        summary = {
+            "kind": "hydraulic-robustness",
+            "experiment": "hydraulic-robustness (paper 002 Table 1)",
+            "plant": plant,
+            "rig": RIG_PRESET,
+            "duration_s": float(desired.t[-1] + dt),
+            "control_rate_hz": control_rate_hz,
+            "trajectory": asdict(trajectory),
+            "friction": {k: v for k, v in asdict(friction).items() if k != "packed"},
+            "servovalve": {k: v for k, v in asdict(servovalve).items() if k != "packed"},
+            "gains": {
+                "paper": {"kp": PAPER_NATURAL_FREQUENCY**2, "kv": 2 * PAPER_NATURAL_FREQUENCY},
+                "enlarged": {"kp": ENLARGED_NATURAL_FREQUENCY**2, "kv": 2 * ENLARGED_NATURAL_FREQUENCY},
+            },
+            "controller_friction_mode": "measured",
+            "differences_from_paper": DIFFERENCES_FROM_PAPER,
+            "cases": [{**asdict(c), **r} for c, r in zip(selected, rows)],
+            "conclusions": conclusions,
+            "conclusions_hold": all(v for v in conclusions.values() if v is not None),
+            "simulation_wall_s": sim_wall,
+            "figures": fig_files,
+            "python": _platform.python_version(),
+        }
+        write_text(out_dir / SUMMARY_FILE, json.dumps(summary, indent=2))
+        if report:
+            from motionbase.report.build import build_report
 
-        build_report(out_dir)
-    return rows
+            build_report(out_dir)
+        return rows
 
 
 __all__ = [

@@ -87,7 +87,7 @@ from motionbase.experiments.rotary_rig_outputs import (
     _summarise,
     _write_outputs,
 )
-from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_text
+from motionbase.io import SUMMARY_FILE, run_directory, write_text
 from motionbase.rigs import load_rig
 from motionbase.rotary import analysis as ra
 from motionbase.rotary import excitation as ex
@@ -391,6 +391,7 @@ def run_rotary_rig(
     progress: Callable[[str, float], None] | None = None,
     config: RotaryRigConfig | None = None,
     report: bool = True,
+    force: bool = False,
 ) -> dict:
     """Run paper 001's workflow on the simulated rig and write tables, figures and ``summary.json``.
 
@@ -401,6 +402,7 @@ def run_rotary_rig(
     progress : optional ``progress(stage_name, fraction)`` with the overall fraction in [0, 1].
     config : override the whole configuration (default :class:`RotaryRigConfig`, or :data:`QUICK`).
     report : also write ``report.html`` (:func:`motionbase.report.build.build_report`: the tables and the figures).
+    force : replace an existing run in ``out_dir`` (:func:`motionbase.io.run_directory`; else it is refused).
 
     Returns
     -------
@@ -421,129 +423,128 @@ def run_rotary_rig(
         (Gains that are stable but miss the spec on the rig are reported in ``tuning``, not raised.)
     """
     cfg = config if config is not None else (QUICK if quick else RotaryRigConfig())
-    out_dir = prepare_out_dir(out_dir)
-    stages = [
-        "identify",
-        "tune",
-        "closed-loop step",
-        "closed-loop chirp",
-        "flight reference",
-        "rate limits",
-        "manoeuvres",
-        "figures",
-        "tables",
-    ]
+    with run_directory(out_dir, force=force) as out_dir:
+        stages = [
+            "identify",
+            "tune",
+            "closed-loop step",
+            "closed-loop chirp",
+            "flight reference",
+            "rate limits",
+            "manoeuvres",
+            "figures",
+            "tables",
+        ]
 
-    def advance(stage: str, within: float = 0.0) -> None:
-        if progress is not None:
-            progress(stage, min(1.0, (stages.index(stage) + within) / len(stages)))
+        def advance(stage: str, within: float = 0.0) -> None:
+            if progress is not None:
+                progress(stage, min(1.0, (stages.index(stage) + within) / len(stages)))
 
-    dt = cfg.sample_time_s
-    rig = load_rig(cfg.rig)
-    plant = rp.plant_from_rig(rig)
+        dt = cfg.sample_time_s
+        rig = load_rig(cfg.rig)
+        plant = rp.plant_from_rig(rig)
 
-    advance("identify")
-    ident = _identify(plant, cfg, dt)
-    advance("tune")
-    tune = _tune(plant, ident, cfg, dt)
-    pids = [tune[a]["pid"] for a in AXES]
-    controllers = {"tuned": pids, "paper_gains": [tune[a]["paper_pid"] for a in AXES]}
+        advance("identify")
+        ident = _identify(plant, cfg, dt)
+        advance("tune")
+        tune = _tune(plant, ident, cfg, dt)
+        pids = [tune[a]["pid"] for a in AXES]
+        controllers = {"tuned": pids, "paper_gains": [tune[a]["paper_pid"] for a in AXES]}
 
-    advance("closed-loop step")
-    steps = _step_runs(plant, controllers, cfg, dt)
-    steps["model_only"] = _model_only_steps(plant, tune, cfg, dt)
+        advance("closed-loop step")
+        steps = _step_runs(plant, controllers, cfg, dt)
+        steps["model_only"] = _model_only_steps(plant, tune, cfg, dt)
 
-    advance("closed-loop chirp")
-    t_c = ex.sample_times(cfg.cl_chirp_duration_s, dt)
-    chirp_ref = math.radians(cfg.cl_chirp_amplitude_deg) * ex.chirp(
-        t_c, cfg.cl_chirp_f0_hz, cfg.cl_chirp_f1_hz, cfg.cl_chirp_duration_s
-    )
-    # The platform starts level, off the reference's first value: the first seconds saturate (paper 001 §IV).
-    chirp_run = ra.simulate_closed_loop(plant, pids, np.tile(chirp_ref[:, None], (1, 3)), dt)
-    chirp_meas = rp.counts_to_angles(plant, chirp_run.measured)
-    bw_rig = {
-        a: ra.empirical_bandwidth_hz(chirp_ref, chirp_meas[:, j], dt, cfg.cl_chirp_f0_hz, cfg.cl_chirp_f1_hz)
-        for j, a in enumerate(AXES)
-    }
-
-    advance("flight reference")
-    t_f = ex.sample_times(cfg.flight_duration_s, dt)
-    flight_ref = math.radians(cfg.flight_amplitude_deg) * ex.schroeder_multisine(
-        t_f, min(20.0, cfg.flight_duration_s), 0.05, cfg.flight_f_max_hz
-    )
-    flight_run, flight_meas = _tracking(plant, pids, np.tile(flight_ref[:, None], (1, 3)), dt)
-    flight_metrics = mv.tracking_metrics(
-        t_f, np.tile(flight_ref[:, None], (1, 3)), flight_meas, flight_run.saturated, dt
-    )
-
-    advance("rate limits")
-    rates = _rate_limits(plant, pids, cfg, dt)
-
-    manoeuvres = {}
-    for k, name in enumerate(mv.manoeuvre_names()):
-        advance("manoeuvres", k / len(mv.MANOEUVRES))
-        ref = mv.manoeuvre_reference(name, dt, plant.angle_min, plant.angle_max, source=cfg.manoeuvre_source)
-        run, meas = _tracking(plant, pids, ref.angles, dt)
-        manoeuvres[name] = {
-            "reference": ref,
-            "run": run,
-            "measured": meas,
-            "metrics": mv.tracking_metrics(ref.t, ref.angles, meas, run.saturated, dt),
+        advance("closed-loop chirp")
+        t_c = ex.sample_times(cfg.cl_chirp_duration_s, dt)
+        chirp_ref = math.radians(cfg.cl_chirp_amplitude_deg) * ex.chirp(
+            t_c, cfg.cl_chirp_f0_hz, cfg.cl_chirp_f1_hz, cfg.cl_chirp_duration_s
+        )
+        # The platform starts level, off the reference's first value: the first seconds saturate (paper 001 §IV).
+        chirp_run = ra.simulate_closed_loop(plant, pids, np.tile(chirp_ref[:, None], (1, 3)), dt)
+        chirp_meas = rp.counts_to_angles(plant, chirp_run.measured)
+        bw_rig = {
+            a: ra.empirical_bandwidth_hz(chirp_ref, chirp_meas[:, j], dt, cfg.cl_chirp_f0_hz, cfg.cl_chirp_f1_hz)
+            for j, a in enumerate(AXES)
         }
 
-    advance("figures")
-    figs = _Figures(out_dir, cfg.figure_dpi)
-    _draw(
-        figs,
-        cfg,
-        ident,
-        steps,
-        tune,
-        t_c,
-        chirp_ref,
-        chirp_run,
-        chirp_meas,
-        t_f,
-        flight_ref,
-        flight_run,
-        flight_meas,
-        manoeuvres,
-        dt,
-    )
+        advance("flight reference")
+        t_f = ex.sample_times(cfg.flight_duration_s, dt)
+        flight_ref = math.radians(cfg.flight_amplitude_deg) * ex.schroeder_multisine(
+            t_f, min(20.0, cfg.flight_duration_s), 0.05, cfg.flight_f_max_hz
+        )
+        flight_run, flight_meas = _tracking(plant, pids, np.tile(flight_ref[:, None], (1, 3)), dt)
+        flight_metrics = mv.tracking_metrics(
+            t_f, np.tile(flight_ref[:, None], (1, 3)), flight_meas, flight_run.saturated, dt
+        )
 
-    advance("tables")
-    summary = _summarise(cfg, quick, ident, tune, steps, rates, bw_rig, flight_metrics, manoeuvres, figs.files)
-    # The travel, for the report's animation and stroke-use readouts (the rig file may move after the run).
-    summary["angle_limits_deg"] = {
-        a: {"min": math.degrees(plant.angle_min[j]), "max": math.degrees(plant.angle_max[j])}
-        for j, a in enumerate(AXES)
-    }
-    _write_outputs(out_dir, summary, ident, tune, steps, rates, manoeuvres)
-    summary["files"] = sorted(
-        summary["files"]
-        + [
-            "summary.json",
-            "models.json",
-            "models.md",
-            "table1.csv",
-            "table1.md",
-            "table2.csv",
-            "table2.md",
-            "manoeuvres.csv",
-            "manoeuvres.md",
-            MANOEUVRES_SERIES_FILE,
-        ]
-        + (["report.html"] if report else [])
-    )
-    summary = _json_ready(summary)
-    write_text(out_dir / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
-    if report:
-        from motionbase.report.build import build_report
+        advance("rate limits")
+        rates = _rate_limits(plant, pids, cfg, dt)
 
-        build_report(out_dir)
-    if progress is not None:
-        progress("done", 1.0)
-    return summary
+        manoeuvres = {}
+        for k, name in enumerate(mv.manoeuvre_names()):
+            advance("manoeuvres", k / len(mv.MANOEUVRES))
+            ref = mv.manoeuvre_reference(name, dt, plant.angle_min, plant.angle_max, source=cfg.manoeuvre_source)
+            run, meas = _tracking(plant, pids, ref.angles, dt)
+            manoeuvres[name] = {
+                "reference": ref,
+                "run": run,
+                "measured": meas,
+                "metrics": mv.tracking_metrics(ref.t, ref.angles, meas, run.saturated, dt),
+            }
 
+        advance("figures")
+        figs = _Figures(out_dir, cfg.figure_dpi)
+        _draw(
+            figs,
+            cfg,
+            ident,
+            steps,
+            tune,
+            t_c,
+            chirp_ref,
+            chirp_run,
+            chirp_meas,
+            t_f,
+            flight_ref,
+            flight_run,
+            flight_meas,
+            manoeuvres,
+            dt,
+        )
 
-# ----------------------------------------------------------------------------- outputs
+        advance("tables")
+        summary = _summarise(cfg, quick, ident, tune, steps, rates, bw_rig, flight_metrics, manoeuvres, figs.files)
+        # The travel, for the report's animation and stroke-use readouts (the rig file may move after the run).
+        summary["angle_limits_deg"] = {
+            a: {"min": math.degrees(plant.angle_min[j]), "max": math.degrees(plant.angle_max[j])}
+            for j, a in enumerate(AXES)
+        }
+        _write_outputs(out_dir, summary, ident, tune, steps, rates, manoeuvres)
+        summary["files"] = sorted(
+            summary["files"]
+            + [
+                "summary.json",
+                "models.json",
+                "models.md",
+                "table1.csv",
+                "table1.md",
+                "table2.csv",
+                "table2.md",
+                "manoeuvres.csv",
+                "manoeuvres.md",
+                MANOEUVRES_SERIES_FILE,
+            ]
+            + (["report.html"] if report else [])
+        )
+        summary = _json_ready(summary)
+        write_text(out_dir / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
+        if report:
+            from motionbase.report.build import build_report
+
+            build_report(out_dir)
+        if progress is not None:
+            progress("done", 1.0)
+        return summary
+
+    # ----------------------------------------------------------------------------- outputs

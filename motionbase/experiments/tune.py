@@ -54,7 +54,7 @@ from motionbase.cueing.tuning import (
     toml_text,
 )
 from motionbase.errors import ConfigError
-from motionbase.io import SUMMARY_FILE, prepare_out_dir, write_json, write_text
+from motionbase.io import SUMMARY_FILE, run_directory, write_json, write_text
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
 from motionbase.sweep.cluster import check_cluster_arguments, default_workers, open_client
@@ -371,6 +371,7 @@ def run_tune(
     margin: float = 0.0,
     progress: Progress | None = None,
     report: bool = True,
+    force: bool = False,
 ) -> dict:
     """Tune a cueing description to a rig on training flights; write the run; return its summary.
 
@@ -397,6 +398,7 @@ def run_tune(
         free to count as violation-free (0: the limits themselves; :func:`~motionbase.cueing.tuning.limit_excess`).
     progress : optional ``progress(stage, fraction)``.
     report : write ``report.html``.
+    force : replace an existing run in ``out_dir`` (:func:`motionbase.io.run_directory`; else it is refused).
 
     Returns
     -------
@@ -428,127 +430,128 @@ def run_tune(
     x0 = space.vector(start)  # a start the space cannot represent fails here, before the directory is made
     clipped = space.outside(x0)
     x0 = space.clip(x0)
-    out = prepare_out_dir(out_dir)
+    with run_directory(out_dir, force=force) as out:
+        done = [0, len(vehicles) + len(validate)]
+        training = _load_flights(vehicles, "vehicles", sample_rate_hz, duration_s, report_progress, done)
+        validation = _load_flights(validate, "validate", sample_rate_hz, duration_s, report_progress, done)
+        timings = {"flights": round(time.perf_counter() - started, 3)}
 
-    done = [0, len(vehicles) + len(validate)]
-    training = _load_flights(vehicles, "vehicles", sample_rate_hz, duration_s, report_progress, done)
-    validation = _load_flights(validate, "validate", sample_rate_hz, duration_s, report_progress, done)
-    timings = {"flights": round(time.perf_counter() - started, 3)}
+        report_progress("optimising", 0.0)
+        u0 = space.to_search(x0)
+        problem = TuningProblem(algorithm_name, start, r, tuple(training), margin, None if clipped else tuple(u0))
+        history: list[tuple[np.ndarray, Candidate]] = []
+        t0 = time.perf_counter()
+        with candidate_evaluator(problem, count, scheduler) as (evaluate_batch, cluster):
+            timings["cluster_start"] = round(time.perf_counter() - t0, 3)  # 0 in process; seconds for a local cluster
 
-    report_progress("optimising", 0.0)
-    u0 = space.to_search(x0)
-    problem = TuningProblem(algorithm_name, start, r, tuple(training), margin, None if clipped else tuple(u0))
-    history: list[tuple[np.ndarray, Candidate]] = []
-    t0 = time.perf_counter()
-    with candidate_evaluator(problem, count, scheduler) as (evaluate_batch, cluster):
-        timings["cluster_start"] = round(time.perf_counter() - t0, 3)  # 0 in process; seconds for a local cluster
+            def batch(us: list[np.ndarray]) -> list[float]:
+                candidates = evaluate_batch(us)
+                history.extend(zip(us, candidates))
+                best = min(c.objective for _, c in history)
+                report_progress(
+                    f"optimising: {len(history)}/{evaluations} evaluations, best {best:.4f}", len(history) / evaluations
+                )
+                return [c.objective for c in candidates]
 
-        def batch(us: list[np.ndarray]) -> list[float]:
-            candidates = evaluate_batch(us)
-            history.extend(zip(us, candidates))
-            best = min(c.objective for _, c in history)
-            report_progress(
-                f"optimising: {len(history)}/{evaluations} evaluations, best {best:.4f}", len(history) / evaluations
-            )
-            return [c.objective for c in candidates]
+            minimum = minimise(batch, space.search_bounds, u0, evaluations, seed=seed, population=population)
+        timings["optimisation"] = round(time.perf_counter() - t0, 3)
 
-        minimum = minimise(batch, space.search_bounds, u0, evaluations, seed=seed, population=population)
-    timings["optimisation"] = round(time.perf_counter() - t0, 3)
+        report_progress("scoring the start and the tuned description", 1.0)
+        x_best = space.from_search(minimum.x)
+        command = tune_command(
+            cueing, rig, vehicles, validate, evaluations, seed, out_dir, duration_s, tuned_name, margin
+        )
+        named = replace(
+            start,
+            name=name,
+            description=f"{algorithm_name} cueing tuned for {r.name} by motionbase tune on {', '.join(vehicles)} "
+            f"(start {start.name}, seed {seed}, {minimum.evaluations} evaluations)",
+            source=f"motionbase tune: {command}",
+        )
+        tuned = space.model(named, x_best)
+        train_rows, valid_rows = _compare(start, tuned, r, training), _compare(start, tuned, r, validation)
 
-    report_progress("scoring the start and the tuned description", 1.0)
-    x_best = space.from_search(minimum.x)
-    command = tune_command(cueing, rig, vehicles, validate, evaluations, seed, out_dir, duration_s, tuned_name, margin)
-    named = replace(
-        start,
-        name=name,
-        description=f"{algorithm_name} cueing tuned for {r.name} by motionbase tune on {', '.join(vehicles)} "
-        f"(start {start.name}, seed {seed}, {minimum.evaluations} evaluations)",
-        source=f"motionbase tune: {command}",
-    )
-    tuned = space.model(named, x_best)
-    train_rows, valid_rows = _compare(start, tuned, r, training), _compare(start, tuned, r, validation)
+        report_progress("writing", 1.0)
+        header = _header(
+            name,
+            algorithm_name,
+            f"{cueing} ({start.name})",
+            r,
+            command,
+            seed,
+            minimum,
+            evaluations,
+            train_rows,
+            valid_rows,
+            duration_s,
+            margin,
+        )
+        tuned_path = write_text(out / TUNED_FILE, toml_text(space.document(named, x_best), header))
+        algorithm.load_cueing(str(tuned_path))  # the file must read back (a failure here is a bug, not the user's)
+        write_text(out / HISTORY_FILE, _history_csv(space, history))
+        from motionbase.report.figures import save
 
-    report_progress("writing", 1.0)
-    header = _header(
-        name,
-        algorithm_name,
-        f"{cueing} ({start.name})",
-        r,
-        command,
-        seed,
-        minimum,
-        evaluations,
-        train_rows,
-        valid_rows,
-        duration_s,
-        margin,
-    )
-    tuned_path = write_text(out / TUNED_FILE, toml_text(space.document(named, x_best), header))
-    algorithm.load_cueing(str(tuned_path))  # the file must read back (a failure here is a bug, not the user's)
-    write_text(out / HISTORY_FILE, _history_csv(space, history))
-    from motionbase.report.figures import save
-
-    start_objective = history[0][1].objective
-    save(
-        convergence_figure([c.objective for _, c in history], start_objective, f"{algorithm_name} on {r.name}"),
-        out / CONVERGENCE_FIGURE,
-    )
-    summary = {
-        "kind": "tune",
-        "algorithm": algorithm_name,
-        "start": {"cueing": cueing, "name": start.name, "parameters": algorithm.parameters(start)},
-        "tuned": {"name": name, "file": TUNED_FILE, "parameters": algorithm.parameters(tuned)},
-        "rig": r.name,
-        "command": command,
-        "training": train_rows,
-        "validation": valid_rows,
-        "training_mean_score": {"before": _mean(train_rows, "before"), "after": _mean(train_rows, "after")},
-        "validation_mean_score": {"before": _mean(valid_rows, "before"), "after": _mean(valid_rows, "after")},
-        "parameters": [
-            {
-                "name": p.name,
-                "unit": p.unit,
-                "lower": p.lower,
-                "upper": p.upper,
-                "log": p.log,
-                "start": float(s),
-                "tuned": float(t),
-            }
-            for p, s, t in zip(space.parameters, x0, x_best)
-        ],
-        "start_outside_bounds": clipped,
-        "margin": margin,
-        "objective": {"definition": OBJECTIVE, "start": start_objective, "tuned": minimum.value},
-        "optimiser": {
-            "method": OPTIMISER,
-            "population": minimum.population,
-            "generations": minimum.generations,
-            "evaluations_budget": evaluations,
-            "evaluations": minimum.evaluations,
-            "failed_evaluations": sum(1 for _, c in history if c.error),
-            "violating_evaluations": sum(1 for _, c in history if c.exceedances and not c.error),
-            "seed": seed,
-            "message": minimum.message,
-        },
-        "workers": cluster["workers"],
-        "cluster": cluster,
-        "duration_s": duration_s,
-        "sample_rate_hz": sample_rate_hz,
-        "figures": [CONVERGENCE_FIGURE],
-        "files": [TUNED_FILE, SUMMARY_FILE, HISTORY_FILE, CONVERGENCE_FIGURE],
-    }
-    timings["total"] = round(time.perf_counter() - started, 3)
-    summary["run_time_s"] = timings
-    write_json(out / SUMMARY_FILE, summary)
-    if report:
-        report_progress("report", 1.0)
-        from motionbase.report.build import build_report
-
-        build_report(out, rig=r)
-        summary["files"].append("report.html")
-        summary["run_time_s"]["total"] = round(time.perf_counter() - started, 3)
+        start_objective = history[0][1].objective
+        save(
+            convergence_figure([c.objective for _, c in history], start_objective, f"{algorithm_name} on {r.name}"),
+            out / CONVERGENCE_FIGURE,
+        )
+        summary = {
+            "kind": "tune",
+            "algorithm": algorithm_name,
+            "start": {"cueing": cueing, "name": start.name, "parameters": algorithm.parameters(start)},
+            "tuned": {"name": name, "file": TUNED_FILE, "parameters": algorithm.parameters(tuned)},
+            "rig": r.name,
+            "command": command,
+            "training": train_rows,
+            "validation": valid_rows,
+            "training_mean_score": {"before": _mean(train_rows, "before"), "after": _mean(train_rows, "after")},
+            "validation_mean_score": {"before": _mean(valid_rows, "before"), "after": _mean(valid_rows, "after")},
+            "parameters": [
+                {
+                    "name": p.name,
+                    "unit": p.unit,
+                    "lower": p.lower,
+                    "upper": p.upper,
+                    "log": p.log,
+                    "start": float(s),
+                    "tuned": float(t),
+                }
+                for p, s, t in zip(space.parameters, x0, x_best)
+            ],
+            "start_outside_bounds": clipped,
+            "margin": margin,
+            "objective": {"definition": OBJECTIVE, "start": start_objective, "tuned": minimum.value},
+            "optimiser": {
+                "method": OPTIMISER,
+                "population": minimum.population,
+                "generations": minimum.generations,
+                "evaluations_budget": evaluations,
+                "evaluations": minimum.evaluations,
+                "failed_evaluations": sum(1 for _, c in history if c.error),
+                "violating_evaluations": sum(1 for _, c in history if c.exceedances and not c.error),
+                "seed": seed,
+                "message": minimum.message,
+            },
+            "workers": cluster["workers"],
+            "cluster": cluster,
+            "duration_s": duration_s,
+            "sample_rate_hz": sample_rate_hz,
+            "figures": [CONVERGENCE_FIGURE],
+            "files": [TUNED_FILE, SUMMARY_FILE, HISTORY_FILE, CONVERGENCE_FIGURE],
+        }
+        timings["total"] = round(time.perf_counter() - started, 3)
+        summary["run_time_s"] = timings
         write_json(out / SUMMARY_FILE, summary)
-    return summary
+        if report:
+            report_progress("report", 1.0)
+            from motionbase.report.build import build_report
+
+            build_report(out, rig=r)
+            summary["files"].append("report.html")
+            summary["run_time_s"]["total"] = round(time.perf_counter() - started, 3)
+            write_json(out / SUMMARY_FILE, summary)
+        return summary
 
 
 def _check_rig_of_model(model: Any, rig: StewartRig) -> None:

@@ -11,6 +11,13 @@ and accelerations against the limits (limits far beyond the data named in the
 panel's title instead, :func:`motionbase.report.tables.actuator_panel`), the
 pose, the loop's tick interval; the statistics as tables.  The log records no
 vehicle motion, so the report has no attitude indicator.
+
+A log carries its run id in a header line and, when the loop ended, an end
+marker (:func:`motionbase.live.sinks.log_markers`).  A log with a header but no
+end marker is an incomplete run (the process was killed): the report's headline
+says "incomplete run (not parked)" (:func:`drive_log_warning`, which the
+command line prints as a warning too).  Statistics whose ``run_id`` is not the
+log's are refused: they belong to another run.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import numpy as np
 from motionbase.cueing import quality as cq
 from motionbase.errors import DataError, MotionbaseError
 from motionbase.io import SUMMARY_FILE
-from motionbase.live.sinks import read_actuator_log
+from motionbase.live.sinks import LOG_COMMENT, log_markers, read_actuator_log
 from motionbase.platform.kinematics import forward_kinematics_series
 from motionbase.platform.loader import load_stewart_rig
 from motionbase.platform.rig import StewartRig
@@ -52,8 +59,10 @@ __all__ = [
     "DRIVE_LOG",
     "DRIVE_STATS",
     "FK_MAX_SAMPLES",
+    "INCOMPLETE_RUN",
     "backward_rates",
     "drive_content",
+    "drive_log_warning",
     "find_drive_files",
 ]
 
@@ -67,14 +76,53 @@ DRIVE_STATS = "stats.json"
 DEFAULT_DRIVE_RIG = "electric-6dof"
 #: Forward kinematics on at most this many samples of a drive log (the rest of the pose plot is interpolated).
 FK_MAX_SAMPLES = 20000
+#: What the report and the command line say of a log without an end marker.
+INCOMPLETE_RUN = "incomplete run (not parked)"
+
+
+def _header_line(path: Path) -> tuple[int, str]:
+    """The CSV header of a log and its line number: the first line that is not a ``#`` comment."""
+    try:
+        with open(path, encoding="ascii", errors="replace") as fh:
+            for number, line in enumerate(fh, start=1):
+                if not line.startswith(LOG_COMMENT) or number > 8:
+                    return number, line.strip()
+    except OSError:
+        pass
+    return 1, ""
 
 
 def _first_line(path: Path) -> str:
-    try:
-        with open(path, encoding="ascii", errors="replace") as fh:
-            return fh.readline().strip()
-    except OSError:
-        return ""
+    return _header_line(path)[1]
+
+
+def drive_log_warning(log: str | Path, stats: dict | None = None) -> str | None:
+    """Why a drive log is not a complete, parked run (None when it is, or cannot tell).
+
+    A log with a header line but no end marker: :data:`INCOMPLETE_RUN` (the
+    process was killed or the machine failed before the loop ended).  An end
+    marker, or statistics, saying ``parked=false``: the loop ended without
+    parking (an e-stop or a fault).  A log from before headers existed, without
+    statistics: None.
+
+    Raises
+    ------
+    DataError
+        The statistics' ``run_id`` is not the log's (they belong to another run).
+    """
+    markers = log_markers(log)
+    header, end = markers["header"], markers["end"]
+    stats = stats or {}
+    log_id, stats_id = (header or {}).get("run_id"), stats.get("run_id")
+    if log_id and isinstance(stats_id, str) and stats_id != log_id:
+        raise DataError(
+            f"{log}: run_id {log_id} is not that of the statistics beside it ({stats_id}); they are from another run"
+        )
+    if header is not None and end is None:
+        return INCOMPLETE_RUN
+    if (end is not None and not end["parked"]) or stats.get("parked") is False:
+        return "run ended without parking (e-stop or fault)"
+    return None
 
 
 def _is_drive_stats(path: Path) -> bool:
@@ -173,6 +221,7 @@ def drive_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         raise DataError(f"{run_dir}: no drive log ({DRIVE_LOG}, or a *.csv headed {DRIVE_HEADER})")
     stats = read_json_object(stats_path) if stats_path is not None else {}
     summary = read_summary(run_dir) if (run_dir / SUMMARY_FILE).is_file() else {}
+    warning = drive_log_warning(log, stats)
     t, lengths = _read_log(log)
     r, rig_origin = _drive_rig(rig, summary, stats, run_dir)
     stride = max(1, math.ceil(len(t) / FK_MAX_SAMPLES))
@@ -205,24 +254,26 @@ def drive_content(run_dir: Path, rig: RigArgument = None) -> ReportContent:
         panels=_drive_panels(r, t, lengths, velocity, acceleration, pose, dt),
         tables=(_use_table(r, lengths, velocity, acceleration, dt), *_drive_stats_tables(stats, stats_path)),
         config=(kv_table("Run", run), rig_table(r)),
-        headline=_drive_headline(r, t, lengths, stats, rate),
+        headline=((("run", warning, "bad"),) if warning else ()) + _drive_headline(r, t, lengths, stats, rate),
         source_dir=str(run_dir),
     )
 
 
 def _read_log(log: Path) -> tuple[np.ndarray, np.ndarray]:
     """The log's times (N,) and lengths (N, 6), checked: header, two samples at least, finite, increasing t."""
-    if _first_line(log) != DRIVE_HEADER:
-        raise DataError(f"{log}: line 1 must be {DRIVE_HEADER!r} (a six-actuator log as LogFileSink writes it)")
+    number, header = _header_line(log)
+    if header != DRIVE_HEADER:
+        raise DataError(f"{log}: line {number} must be {DRIVE_HEADER!r} (a six-actuator log as LogFileSink writes it)")
     t, lengths = read_actuator_log(log)
     if len(t) < 2:
         raise DataError(f"{log}: needs at least two samples, has {len(t)}")
     bad = ~np.isfinite(np.column_stack([t, lengths]))
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise DataError(f"{log}: line {row + 2}: column {DRIVE_HEADER.split(',')[col]!r}: non-finite value")
+        raise DataError(f"{log}: line {row + number + 1}: column {DRIVE_HEADER.split(',')[col]!r}: non-finite value")
     if not np.all(np.diff(t) > 0):
-        raise DataError(f"{log}: column 't': must increase, fails at line {int(np.argmin(np.diff(t) > 0)) + 3}")
+        fails = int(np.argmin(np.diff(t) > 0)) + number + 2
+        raise DataError(f"{log}: column 't': must increase, fails at line {fails}")
     return t, lengths
 
 
@@ -239,7 +290,8 @@ def _poses(
     if outside.any():
         row, j = np.argwhere(outside)[0]
         raise DataError(
-            f"{log}: line {row + 2}: length_{j + 1} = {lengths[row, j]:.4g} m is outside rig {r.name!r}'s "
+            f"{log}: line {row + _header_line(log)[0] + 1}: length_{j + 1} = {lengths[row, j]:.4g} m is outside "
+            f"rig {r.name!r}'s "
             f"{lim.min_length[j]:.4g}…{lim.max_length[j]:.4g} m; pass the rig the run drove as `rig`"
         )
     idx = np.unique(np.r_[np.arange(0, len(t), stride), len(t) - 1])

@@ -341,6 +341,9 @@ def drive(
                         stats.feedback = feedback.stats()
                         feedback.close()
                 finally:
+                    end_run = getattr(sink, "end_run", None)  # a file sink's end marker: the run ended here
+                    if end_run is not None:
+                        end_run(parked=stats.parked, ticks=stats.ticks)
                     sink.close()
     finally:
         gc.unfreeze()

@@ -98,6 +98,9 @@ from numpy.typing import ArrayLike
 
 from motionbase.errors import ConfigError, DataError
 
+# The move times are shared with the rig loader, which refuses a rig whose soft start or park would take too long.
+from motionbase.platform.workspace import rest_to_rest_time, smooth_move_time
+
 if TYPE_CHECKING:  # annotations only: the safety stage does not import the rig descriptions
     from motionbase.platform.rig import StewartRig
     from motionbase.rotary.rig import RotaryRig
@@ -124,8 +127,6 @@ FLAG_NAMES = {
     BAD_DT: "bad_dt",
 }
 
-#: Fraction of the velocity and acceleration limits a smooth transition may use.
-TRANSITION_LIMIT_FRACTION = 0.5
 #: A parked rig is within this of the park lengths (m) and slower than this (m/s).
 PARK_TOLERANCE = 1e-9
 PAUSE_ACTIONS = ("hold", "fade")
@@ -161,22 +162,6 @@ class SafetyStatus(NamedTuple):
 
 def _is_number(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _smooth_time(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> float:
-    """Shortest smoothstep over ``distance`` within the transition fraction of the limits, s.
-
-    The smoothstep peaks at 1.5 D/T in speed and 6 D/T² in acceleration.
-    """
-    f = TRANSITION_LIMIT_FRACTION
-    t = np.maximum(1.5 * distance / (f * vmax), np.sqrt(6.0 * distance / (f * amax)))
-    return float(np.max(t))
-
-
-def _rest_to_rest_time(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
-    """Time-optimal rest-to-rest move under speed and acceleration limits, s."""
-    cruise = distance >= vmax**2 / amax
-    return np.where(cruise, distance / vmax + vmax / amax, 2.0 * np.sqrt(distance / amax))
 
 
 @dataclass(frozen=True, eq=False)
@@ -266,7 +251,7 @@ class SafetyModel:
             "park_time": np.maximum(park - lower, upper - park),
         }
         for name, distance in distances.items():
-            shortest = _smooth_time(distance, vmax, amax)
+            shortest = smooth_move_time(distance, vmax, amax)
             value = getattr(self, name)
             if value is None:
                 value = max(0.5, math.ceil(shortest * 10.0 - 1e-9) / 10.0)
@@ -332,7 +317,7 @@ class SafetyModel:
         move over the whole range, and two steps of ``max_dt`` for sampling.
         """
         vmax, amax = self.max_velocity, self.max_acceleration
-        t = vmax / amax + _rest_to_rest_time(self.upper - self.lower, vmax, amax) + 2.0 * self.max_dt
+        t = vmax / amax + rest_to_rest_time(self.upper - self.lower, vmax, amax) + 2.0 * self.max_dt
         return float(np.max(t))
 
     @classmethod

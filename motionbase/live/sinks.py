@@ -61,6 +61,20 @@ Rows are buffered and written ``flush_every`` (16) at a time, each batch in one
 ``write()`` of whole lines: a SIGKILL loses at most the last 15 rows and never
 leaves a partial line.
 
+A log starts with a comment line naming the run, then the CSV header::
+
+    # motionbase drive log; run_id=5f0c…; started_utc=2026-12-16T15:20:24+00:00
+    t,length_1,length_2,length_3,length_4,length_5,length_6
+
+and, when the loop ends (:meth:`Sink.end_run`), ends with an end marker::
+
+    # end; parked=true; ticks=6733; run_id=5f0c…
+
+A log without the end marker is an incomplete run (killed, or the machine
+failed): ``motionbase report`` says so.  :func:`read_actuator_log` skips the
+``#`` lines (as ``pandas.read_csv(path, comment="#")`` does) and still reads
+logs written before they existed.
+
 Counting
 --------
 Every sink counts ``frames_written`` and ``frames_dropped`` (a frame that could
@@ -75,7 +89,9 @@ import os
 import socket
 import tempfile
 import time
+import uuid
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 from urllib.parse import urlparse
@@ -111,7 +127,9 @@ __all__ = [
     "Sink",
     "SinkGroup",
     "UdpSink",
+    "LOG_COMMENT",
     "byte_per_axis",
+    "log_markers",
     "open_sink",
     "open_sinks",
     "read_actuator_log",
@@ -122,6 +140,10 @@ __all__ = [
 _UDP_KEYS = FRAME_KEYS
 _SERIAL_KEYS = (*FRAME_KEYS, "baud", "startup_delay", "write_timeout")
 _FILE_KEYS = ("force",)
+#: Lines of a log starting with this are comments (the run's header line and its end marker).
+LOG_COMMENT = "#"
+_LOG_TITLE = "# motionbase drive log"
+_LOG_END = "# end"
 _FLOAT64 = np.dtype(np.float64)
 
 
@@ -149,6 +171,9 @@ class Sink:
 
     def close(self) -> None:
         pass
+
+    def end_run(self, *, parked: bool, ticks: int) -> None:
+        """The loop ended (called before :meth:`close`); a file sink writes its end marker on close."""
 
     def stats(self) -> dict:
         """``{"sink", "kind", "frames_written", "frames_dropped", "all_dropped"}``."""
@@ -363,6 +388,8 @@ class LogFileSink(Sink):
         Replace an existing ``path`` once the first row is written.
     flush_every
         Rows per write (whole lines; a SIGKILL loses at most ``flush_every − 1``).
+    run_id
+        The run id of the header line (default a new ``uuid4().hex``); also ``self.run_id``.
 
     Raises
     ------
@@ -381,6 +408,7 @@ class LogFileSink(Sink):
         columns: Sequence[str] | None = None,
         force: bool = False,
         flush_every: int = 16,
+        run_id: str | None = None,
     ) -> None:
         if columns is None:
             if isinstance(n_actuators, bool) or not isinstance(n_actuators, int) or n_actuators < 1:
@@ -400,6 +428,10 @@ class LogFileSink(Sink):
         self._pending: list[str] = []
         self._temp: Path | None = None
         self._row = "%r," * len(columns) + "%r\n"  # %r of a Python float: its shortest round-trip repr
+        self.run_id = run_id or uuid.uuid4().hex
+        if not self.run_id.isalnum():
+            raise ConfigError(f"sink: run_id must be letters and digits, got {self.run_id!r}")
+        self._end: str | None = None
 
     def _check_path(self) -> None:
         if self.path.is_dir():
@@ -434,7 +466,8 @@ class LogFileSink(Sink):
             raise ConfigError(f"sink: file:{self.path} appeared while opening; refusing to overwrite it") from None
         except OSError as err:
             raise ConfigError(f"sink: cannot write {self.path}: {err}") from None
-        self._write_all(self.header + "\n")
+        started = datetime.now(UTC).isoformat(timespec="seconds")
+        self._write_all(f"{_LOG_TITLE}; run_id={self.run_id}; started_utc={started}\n{self.header}\n")
 
     def _write_all(self, text: str) -> None:
         data = memoryview(text.encode("ascii"))
@@ -466,11 +499,18 @@ class LogFileSink(Sink):
     def write_record(self, t: float, values: ArrayLike, row: ArrayLike) -> None:
         self.write(t, row)
 
+    def end_run(self, *, parked: bool, ticks: int) -> None:
+        """Write the end marker when the log closes (``# end; parked=…; ticks=…; run_id=…``)."""
+        self._end = f"{_LOG_END}; parked={'true' if parked else 'false'}; ticks={int(ticks)}; run_id={self.run_id}\n"
+
     def close(self) -> None:
         if self._fd is None:
             return
         try:
             self._flush()
+            if self._end is not None and self._temp is None:
+                self._write_all(self._end)
+                self._end = None
         finally:
             os.close(self._fd)
             self._fd = None
@@ -482,6 +522,9 @@ class LogFileSink(Sink):
 def read_actuator_log(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """``(t (N,), values (N, n))`` from a :class:`LogFileSink` file (any columns after ``t``).
 
+    ``#`` lines (the header line, the end marker) are skipped; errors give the
+    file's own line numbers.
+
     Raises
     ------
     DataError
@@ -492,11 +535,13 @@ def read_actuator_log(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         lines = path.read_text(encoding="ascii").splitlines()
     except (OSError, UnicodeDecodeError) as err:
         raise DataError(f"cannot read actuator log {path}: {err}") from None
-    if not lines or not lines[0].startswith("t,"):
-        raise DataError(f"{path}: line 1 must be the header 't,length_1,...'")
-    width = len(lines[0].split(","))
+    numbered = [(k, line) for k, line in enumerate(lines, start=1) if not line.startswith(LOG_COMMENT)]
+    if not numbered or not numbered[0][1].startswith("t,"):
+        where = numbered[0][0] if numbered else 1
+        raise DataError(f"{path}: line {where} must be the header 't,length_1,...'")
+    width = len(numbered[0][1].split(","))
     rows = []
-    for number, line in enumerate(lines[1:], start=2):
+    for number, line in numbered[1:]:
         cells = line.split(",")
         try:
             if len(cells) != width:
@@ -506,6 +551,53 @@ def read_actuator_log(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             raise DataError(f"{path}: line {number}: {err}") from None
     data = np.array(rows, dtype=float).reshape(-1, width)
     return data[:, 0].copy(), data[:, 1:].copy()
+
+
+def _marker_fields(line: str) -> dict[str, str]:
+    fields = {}
+    for part in line.split(";")[1:]:
+        key, sep, value = part.strip().partition("=")
+        if sep:
+            fields[key] = value
+    return fields
+
+
+def log_markers(path: str | Path) -> dict:
+    """What a log's comment lines say: ``{"header": {...} | None, "end": {...} | None}``.
+
+    ``header`` has ``run_id`` and ``started_utc``; ``end`` has ``parked`` (bool),
+    ``ticks`` (int) and ``run_id``.
+
+    ``header`` is None for a log written before logs had one; ``end`` is None
+    when the run did not end (killed) or the log predates end markers.  Reads
+    the first and the last line only.
+
+    Raises
+    ------
+    DataError
+        The file cannot be read.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            first = f.readline().decode("ascii", "replace").strip()
+            size = f.seek(0, os.SEEK_END)
+            f.seek(max(0, size - 4096))
+            tail = f.read().decode("ascii", "replace").splitlines()
+    except OSError as err:
+        raise DataError(f"cannot read actuator log {path}: {err}") from None
+    header = _marker_fields(first) if first.startswith(_LOG_TITLE) else None
+    last = tail[-1].strip() if tail else ""
+    end = None
+    if last.startswith(_LOG_END + ";"):
+        fields = _marker_fields(last)
+        ticks = fields.get("ticks", "")
+        end = {
+            "parked": fields.get("parked") == "true",
+            "ticks": int(ticks) if ticks.isdigit() else None,
+            "run_id": fields.get("run_id"),
+        }
+    return {"header": header, "end": end}
 
 
 class SinkGroup(Sink):
@@ -557,6 +649,10 @@ class SinkGroup(Sink):
         else:
             self.frames_written += 1
 
+    def end_run(self, *, parked: bool, ticks: int) -> None:
+        for s in self.sinks:
+            s.end_run(parked=parked, ticks=ticks)
+
     def close(self) -> None:
         first: BaseException | None = None
         for s in reversed(self.sinks):
@@ -583,7 +679,9 @@ def _flag(options: dict[str, str], key: str) -> bool:
     raise ConfigError(f"sink: {key} must be 1 or 0, got {options[key]!r}")
 
 
-def _one_sink(spec: str, actuators: ActuatorRange, columns: Sequence[str] | None, force: bool) -> Sink:
+def _one_sink(
+    spec: str, actuators: ActuatorRange, columns: Sequence[str] | None, force: bool, run_id: str | None = None
+) -> Sink:
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"sink: expected a sink name such as udp://127.0.0.1:4123, got {spec!r}")
     n = actuators.n_actuators
@@ -594,7 +692,11 @@ def _one_sink(spec: str, actuators: ActuatorRange, columns: Sequence[str] | None
         if not path:
             raise ConfigError("sink: file: needs a path, e.g. file:out.csv")
         return LogFileSink(
-            path, n, columns=list(columns) if columns is not None else None, force=force or _flag(options, "force")
+            path,
+            n,
+            columns=list(columns) if columns is not None else None,
+            force=force or _flag(options, "force"),
+            run_id=run_id,
         )
     scheme = spec.split("://", 1)[0] if "://" in spec else ""
     if scheme == "udp":
@@ -633,6 +735,7 @@ def open_sinks(
     record_columns: Sequence[str] | None = None,
     *,
     force: bool = False,
+    run_id: str | None = None,
 ) -> Sink:
     """The sinks named by ``specs`` (module docstring), as one :class:`Sink`.
 
@@ -647,6 +750,8 @@ def open_sinks(
         default ``length_1 … length_n``.
     force
         Let ``file:`` sinks replace existing files (as ``?force=1`` on each).
+    run_id
+        The run id ``file:`` sinks write in their header line (default: a new one each).
 
     Returns
     -------
@@ -665,7 +770,7 @@ def open_sinks(
     specs = list(specs)
     if not specs:
         raise ConfigError("sink: needs at least one sink (udp://..., serial://... or file:PATH)")
-    built = [_one_sink(spec, output_range, record_columns, force) for spec in specs]
+    built = [_one_sink(spec, output_range, record_columns, force, run_id) for spec in specs]
     names = [s.name for s in built if s.name != "serial://loop://"]  # loop:// is a new loopback each time
     for name in names:
         if names.count(name) > 1:

@@ -35,7 +35,7 @@ from motionbase.live.timing import LOOP_CLOCK
 from motionbase.live.urls import host_port, query_float
 from motionbase.motion import VehicleMotion
 from motionbase.vehicle import load_vehicle_motion
-from motionbase.vehicle.logfile import read_motion
+from motionbase.vehicle.log_checks import LogChecks
 
 __all__ = ["LiveSource", "ReplaySource", "UdpSource", "open_source"]
 
@@ -170,7 +170,9 @@ def open_source(
         speed = query_float(parse_qs(query), "speed", 1.0, "source")
         if not Path(path).exists():
             raise ConfigError(f"source: no such log file {path!r}")
-        return ReplaySource(read_motion(path), speed, spec)
+        # The log's values must be plausible, as for cue (the loop would drop every implausible sample in
+        # silence); a gap in time stays: the loop fades through it, as it does for a simulator that stalls.
+        return ReplaySource(load_vehicle_motion(path, checks=LogChecks(max_gap_s=math.inf)), speed, spec)
     url = urlparse(spec)
     if url.scheme == "fgnetfdm":
         host, port = host_port(url, "source", 5500)

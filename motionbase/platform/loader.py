@@ -25,6 +25,7 @@ from motionbase.platform.rig import (
     StewartSpec,
     paper000_joints,
 )
+from motionbase.platform.workspace import TRANSITION_LIMIT_FRACTION, smooth_move_time
 from motionbase.presets.schema import validate
 
 #: Largest Jacobian condition number at neutral for which six legs are taken to
@@ -32,15 +33,81 @@ from motionbase.presets.schema import validate
 #: layouts that are singular up to rounding (coplanar or parallel legs).
 MAX_NEUTRAL_CONDITION = 1e6
 
-__all__ = ["MAX_NEUTRAL_CONDITION", "check_stewart_rig", "load_stewart_rig", "stewart_rig_from_dict"]
+#: Longest soft start or park a rig description may need, s.  ``motionbase drive`` runs the soft start (park to
+#: neutral) before the first cue and the park (anywhere in the stroke back to park) before it exits, each a smooth
+#: move within half the actuator limits (:func:`~motionbase.platform.workspace.smooth_move_time`).  Real rigs need
+#: a few seconds; a minute is already a rig nobody drives, and more means limits written in the wrong unit
+#: (1e-12 m/s would take 10¹¹ s, so ``drive --duration 1`` would never end).
+MAX_PARK_TIME_S = 60.0
+
+__all__ = [
+    "MAX_NEUTRAL_CONDITION",
+    "MAX_PARK_TIME_S",
+    "check_stewart_rig",
+    "load_stewart_rig",
+    "move_time_refusal",
+    "stewart_rig_from_dict",
+]
 
 
 def _per_actuator(value) -> np.ndarray:
     return readonly(np.broadcast_to(np.asarray(value, dtype=float), (6,)))
 
 
+def move_time_refusal(
+    distances: dict[str, np.ndarray],
+    max_velocity: np.ndarray,
+    max_acceleration: np.ndarray,
+    fields: tuple[str, str],
+    units: tuple[str, str, str] = ("m", "m/s", "m/s²"),
+) -> str | None:
+    """Why the live stage's soft start or park would take longer than :data:`MAX_PARK_TIME_S`, or None.
+
+    Parameters
+    ----------
+    distances : {move name: (n,) distance}
+        The moves to time (``"park"``, ``"soft start"``), per actuator or axis.
+    max_velocity, max_acceleration : (n,)
+        The limits, in the units of ``units[1]`` and ``units[2]``.
+    fields : (velocity field, acceleration field)
+        The fields the message names: the one whose limit makes the move slow.
+    units : (distance, velocity, acceleration unit)
+
+    Returns
+    -------
+    ``"actuators.max_velocity: the park move over 0.6 m would take 9e+05 s at 1e-06 m/s (at most 60 s allowed)"``
+    """
+    v, a = np.asarray(max_velocity, dtype=float), np.asarray(max_acceleration, dtype=float)
+    for move, distance in distances.items():
+        d = np.asarray(distance, dtype=float)
+        t = smooth_move_time(d, v, a)
+        if t <= MAX_PARK_TIME_S:
+            continue
+        j = int(np.argmax([smooth_move_time(d[k], v[k], a[k]) for k in range(d.size)]))
+        speed_limited = 1.5 * d[j] / (TRANSITION_LIMIT_FRACTION * v[j]) >= np.sqrt(
+            6.0 * d[j] / (TRANSITION_LIMIT_FRACTION * a[j])
+        )
+        field, value, unit = (fields[0], v[j], units[1]) if speed_limited else (fields[1], a[j], units[2])
+        return (
+            f"{field}: the {move} move over {d[j]:.4g} {units[0]} would take {t:.3g} s at {value:g} {unit} "
+            f"(at most {MAX_PARK_TIME_S:g} s allowed)"
+        )
+    return None
+
+
 def check_stewart_rig(rig: StewartRig, where: str) -> None:
-    """Physical checks that pydantic's per-field checks cannot make."""
+    """Physical checks that pydantic's per-field checks cannot make.
+
+    The limits are ordered; no two joints coincide; the legs form a platform at
+    neutral; neutral is inside every stroke; the live stage's soft start (park
+    to neutral) and park (the whole stroke back to park) finish within
+    :data:`MAX_PARK_TIME_S`.
+    """
+    with np.errstate(all="ignore"):  # a warning must not print before the error line; the checks catch inf/nan
+        _check_stewart_rig(rig, where)
+
+
+def _check_stewart_rig(rig: StewartRig, where: str) -> None:
     lim = rig.limits
     for j in range(6):
         if lim.min_length[j] >= lim.max_length[j]:
@@ -69,9 +136,17 @@ def check_stewart_rig(rig: StewartRig, where: str) -> None:
                 f"{where}: geometry.neutral_height: actuator {j + 1} is {length:.4f} m long at neutral, "
                 f"outside [{lim.min_length[j]:g}, {lim.max_length[j]:g}] m"
             )
+    # Park sits at min_length (the safety stage's default, less its few-mm margin, which only shortens the moves).
+    moves = {"park": lim.max_length - lim.min_length, "soft start": rig.neutral_lengths - lim.min_length}
+    problem = move_time_refusal(
+        moves, lim.max_velocity, lim.max_acceleration, ("actuators.max_velocity", "actuators.max_acceleration")
+    )
+    if problem:
+        raise ConfigError(f"{where}: {problem}")
 
 
 def stewart_rig_from_spec(spec: StewartSpec, where: str) -> StewartRig:
+    """The rig a validated description gives, checked as a mechanism (:func:`check_stewart_rig`)."""
     g = spec.geometry
     if isinstance(g, ParametricGeometrySpec):
         base, plat = paper000_joints(
@@ -87,7 +162,15 @@ def stewart_rig_from_spec(spec: StewartSpec, where: str) -> StewartRig:
         max_acceleration=_per_actuator(a.max_acceleration),
         max_force=None if a.max_force is None else _per_actuator(a.max_force),
     )
-    rig = StewartRig(
+    with np.errstate(all="ignore"):  # the checks refuse a non-finite result; no numpy warning prints before it
+        rig = _build(spec, base, plat, limits)
+    check_stewart_rig(rig, where)
+    return rig
+
+
+def _build(spec: StewartSpec, base: np.ndarray, plat: np.ndarray, limits: ActuatorLimits) -> StewartRig:
+    g, a = spec.geometry, spec.actuators
+    return StewartRig(
         name=spec.name,
         description=spec.description,
         source=spec.source,
@@ -103,8 +186,6 @@ def stewart_rig_from_spec(spec: StewartSpec, where: str) -> StewartRig:
         cylinder_com_offset=a.cylinder_com_offset,
         piston_com_offset=a.piston_com_offset,
     )
-    check_stewart_rig(rig, where)
-    return rig
 
 
 def stewart_rig_from_dict(data: dict, where: str = "rig") -> StewartRig:

@@ -19,17 +19,66 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
 
 from motionbase.body import BodySpec, RigidBody, readonly
 from motionbase.errors import ConfigError
-from motionbase.presets.schema import NonNegativeFloat, PositiveFloat, Spec, Vector3
+from motionbase.presets.schema import Spec, per_item, ranged
 
-Joints = Annotated[list[Vector3], Field(min_length=6, max_length=6)]
-PerActuator = Union[PositiveFloat, Annotated[list[PositiveFloat], Field(min_length=6, max_length=6)]]
+# Physical ranges of the fields (each with the reason, shown in the error a value outside gets).  They refuse unit
+# slips and absurd values before any kinematics runs; the loader's checks then judge the mechanism as a whole.
+Coordinate = Annotated[
+    float, ranged(-100.0, 100.0, "m", "a joint more than 100 m from the rig's centre is a unit slip (mm for m)")
+]
+Radius = Annotated[
+    float,
+    ranged(0.0, 100.0, "m", "the largest motion systems are tens of metres across; more is a unit slip", lo_open=True),
+]
+# The two joints of a pair are at most 120° apart, or they would pass the neighbouring pair.
+PairAngle = Annotated[
+    float,
+    ranged(0.0, 120.0, "deg", "the two joints of a pair overlap the next pair at 120°", lo_open=True, hi_open=True),
+]
+NeutralHeight = Annotated[
+    float, ranged(0.0, 100.0, "m", "no motion platform stands 100 m above its base", lo_open=True)
+]
+# Actuator lengths: a bench-top micro-hexapod's legs are a few cm, the largest motion systems' tens of metres.
+Length = Annotated[float, ranged(0.01, 100.0, "m", "from a micro-hexapod's 1 cm legs to 100 m; outside is a unit slip")]
+# Slower than 1 mm/s a soft start or a park takes minutes; faster than 1 km/s (three times the speed of sound) is a
+# unit slip (mm/s written for m/s).
+Velocity = Annotated[
+    float, ranged(1e-3, 1e3, "m/s", "no motion-platform actuator moves slower than 1 mm/s or faster than 1 km/s")
+]
+# 0.01 m/s² cannot start a cue; 1e4 m/s² (1000 g) is beyond any actuator and a unit slip.
+Acceleration = Annotated[
+    float, ranged(1e-2, 1e4, "m/s²", "no actuator accelerates at less than 0.01 m/s² or more than 1000 g")
+]
+Force = Annotated[
+    float, ranged(0.0, 1e7, "N", "the largest hydraulic actuators push a few MN; 10 MN is a unit slip", lo_open=True)
+]
+ActuatorMass = Annotated[float, ranged(0.0, 1e4, "kg", "an actuator heavier than 10 t is a unit slip (g for kg)")]
+ComOffset = Annotated[float, ranged(0.0, 100.0, "m", "a centre of mass is on the actuator, under 100 m from its joint")]
+
+Joints = Annotated[
+    list[Annotated[list[Coordinate], Field(min_length=3, max_length=3)]], Field(min_length=6, max_length=6)
+]
+Point = Annotated[
+    list[Annotated[float, ranged(-100.0, 100.0, "m", "a point 100 m from the platform is a unit slip (mm for m)")]],
+    Field(min_length=3, max_length=3),
+]
+
+
+# Actuator limits: one number for all six actuators or one per actuator.
+Lengths = Annotated[list[Length], per_item(Length, 6, "one per actuator"), Field(min_length=6, max_length=6)]
+Velocities = Annotated[list[Velocity], per_item(Velocity, 6, "one per actuator"), Field(min_length=6, max_length=6)]
+Accelerations = Annotated[
+    list[Acceleration], per_item(Acceleration, 6, "one per actuator"), Field(min_length=6, max_length=6)
+]
+Forces = Annotated[list[Force], per_item(Force, 6, "one per actuator"), Field(min_length=6, max_length=6)]
+
 
 __all__ = [
     "ActuatorLimits",
@@ -48,11 +97,11 @@ __all__ = [
 class ParametricGeometrySpec(Spec):
     """Paper 000 §2.1: joints on two circles, in three pairs each."""
 
-    platform_radius: PositiveFloat
-    base_radius: PositiveFloat
-    platform_joint_angle_deg: Annotated[float, Field(gt=0, lt=120)]
-    base_joint_angle_deg: Annotated[float, Field(gt=0, lt=120)]
-    neutral_height: PositiveFloat
+    platform_radius: Radius
+    base_radius: Radius
+    platform_joint_angle_deg: PairAngle
+    base_joint_angle_deg: PairAngle
+    neutral_height: NeutralHeight
 
 
 class ExplicitGeometrySpec(Spec):
@@ -60,22 +109,24 @@ class ExplicitGeometrySpec(Spec):
 
     base_joints: Joints
     platform_joints: Joints
-    neutral_height: PositiveFloat
+    neutral_height: NeutralHeight
 
 
 class ActuatorSpec(Spec):
-    min_length: PerActuator
-    max_length: PerActuator
-    max_velocity: PerActuator
-    max_acceleration: PerActuator
-    max_force: PerActuator | None = None
+    """``[actuators]``: limits one number for all six or one per actuator (m, m/s, m/s², N)."""
+
+    min_length: Lengths
+    max_length: Lengths
+    max_velocity: Velocities
+    max_acceleration: Accelerations
+    max_force: Forces | None = None
     #: Mass of the cylinder (base side) and the piston/rod (platform side), kg.
-    cylinder_mass: NonNegativeFloat = 0.0
-    piston_mass: NonNegativeFloat = 0.0
+    cylinder_mass: ActuatorMass = 0.0
+    piston_mass: ActuatorMass = 0.0
     #: Distance of the cylinder's centre of mass from the base joint, and of the
     #: piston's from the platform joint, along the actuator, m.
-    cylinder_com_offset: NonNegativeFloat = 0.0
-    piston_com_offset: NonNegativeFloat = 0.0
+    cylinder_com_offset: ComOffset = 0.0
+    piston_com_offset: ComOffset = 0.0
 
 
 class StewartSpec(Spec):
@@ -88,7 +139,7 @@ class StewartSpec(Spec):
     platform: BodySpec
     payload: BodySpec = BodySpec(mass=0.0)
     #: The simulator reference point (pilot's head) in {P}, m.
-    reference_point: Vector3 = [0.0, 0.0, 0.0]
+    reference_point: Point = [0.0, 0.0, 0.0]
 
 
 # ----------------------------------------------------------------------------- runtime model

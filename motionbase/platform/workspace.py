@@ -10,11 +10,48 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from motionbase.platform.kinematics import MAX_TILT, actuator_lengths, jacobian_condition, pose_to_transform
 from motionbase.platform.rig import StewartRig
 
 DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+#: Fraction of the velocity and acceleration limits a smooth sequencing move (the live safety stage's soft start,
+#: ramp, fade and park) may use: the other half is left for the servo to follow the target.
+TRANSITION_LIMIT_FRACTION = 0.5
+
+
+def smooth_move_time(
+    distance: ArrayLike,
+    max_velocity: ArrayLike,
+    max_acceleration: ArrayLike,
+    fraction: float = TRANSITION_LIMIT_FRACTION,
+) -> float:
+    """Shortest smoothstep move over ``distance`` within ``fraction`` of the limits, s (the longest actuator's).
+
+    The smoothstep ``S(x) = 3x² − 2x³`` over a time ``T`` peaks at ``1.5 D/T`` in
+    speed and ``6 D/T²`` in acceleration; the live safety stage blends every
+    mode change (soft start, park) this way, and a rig description is refused
+    when the move would take too long (:mod:`motionbase.platform.loader`).
+    Any unit works (m or rad) if all three arguments use it.
+
+    Examples
+    --------
+    >>> smooth_move_time(0.6, 0.6, 10.0)  # 0.6 m at half of 0.6 m/s: speed-limited
+    3.0
+    """
+    d, v, a = (np.asarray(x, dtype=float) for x in (distance, max_velocity, max_acceleration))
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        t = np.maximum(1.5 * d / (fraction * v), np.sqrt(6.0 * d / (fraction * a)))
+    return float(np.max(t))
+
+
+def rest_to_rest_time(distance: ArrayLike, max_velocity: ArrayLike, max_acceleration: ArrayLike) -> np.ndarray:
+    """Time-optimal rest-to-rest move under speed and acceleration limits, s (per element)."""
+    d, v, a = (np.asarray(x, dtype=float) for x in (distance, max_velocity, max_acceleration))
+    cruise = d >= v**2 / a
+    return np.where(cruise, d / v + v / a, 2.0 * np.sqrt(d / a))
 
 
 @dataclass(frozen=True)

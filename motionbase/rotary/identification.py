@@ -566,6 +566,8 @@ def read_io_csv(path: str | Path) -> IoRecord:
     import pandas as pd
 
     path = Path(path)
+    if path.is_dir():
+        raise DataError(f"{path}: is a directory, not a CSV file")
     if not path.is_file():
         raise DataError(f"{path}: no such file")
     try:

@@ -10,16 +10,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import model_validator
 from pydantic_core import PydanticCustomError
 
 from motionbase import presets
 from motionbase.body import BodySpec, RigidBody, body_from_spec
 from motionbase.errors import ConfigError
-from motionbase.presets.schema import FiniteFloat, NonNegativeFloat, PositiveFloat, Spec, validate
+from motionbase.platform.loader import move_time_refusal
+from motionbase.presets.schema import Spec, ranged, validate
 
 __all__ = [
     "LiveMappingSpec",
@@ -40,24 +41,52 @@ AXES = ("roll", "pitch", "yaw")
 # ----------------------------------------------------------------------------- file schema
 
 
+# Physical ranges of the motor-chain fields (each with the reason its error shows).  The chains are small DC
+# gearmotors (paper 001: a full-scale seat rig); the bounds are wide enough for anything up to industrial servo
+# drives and refuse unit slips (mH for H, counts for volts, ...).
+Resistance = Annotated[float, ranged(0.0, 1e3, "ohm", "a drive motor's armature is milliohms to ohms", lo_open=True)]
+Inductance = Annotated[
+    float, ranged(0.0, 10.0, "H", "armature inductances are µH to mH; 10 H is a unit slip", lo_open=True)
+]
+MotorConstant = Annotated[
+    float, ranged(0.0, 100.0, "SI (N m/A, V s/rad)", "motor constants are 0.001-10 in SI units", lo_open=True)
+]
+RotorInertia = Annotated[float, ranged(0.0, 100.0, "kg m²", "a rotor with gearbox input is far below 1 kg m²")]
+MotorDamping = Annotated[
+    float, ranged(0.0, 1e3, "N m s/rad", "viscous friction of a motor is a small fraction of its back-emf damping")
+]
+GearRatio = Annotated[
+    float, ranged(0.0, 10.0, "m/rad", "metres of cable per motor radian: 10 is a 20 m drum", lo_open=True)
+]
+ForceArm = Annotated[float, ranged(0.0, 100.0, "m", "the force arm is the size of the rig", lo_open=True)]
+Voltage = Annotated[
+    float, ranged(0.0, 1e3, "V", "drive supplies are 12-600 V; 1 kV is a unit slip (mV for V)", lo_open=True)
+]
+Deadband = Annotated[float, ranged(0.0, 1e3, "V", "a dead-band is part of the supply voltage (checked against V_max)")]
+AdcCount = Annotated[float, ranged(0.0, 65535.0, "counts", "the potentiometer ADC has at most 16 bits")]
+AdcScale = Annotated[float, ranged(0.0, 360.0, "deg/count", "one ADC count is at most a full turn", lo_open=True)]
+PwmCount = Annotated[float, ranged(0.0, 255.0, "counts", "the PWM command is one byte")]
+PwmScale = Annotated[float, ranged(0.0, 255.0, "counts", "the PWM command is one byte", lo_open=True)]
+
+
 class MotorSpec(Spec):
     """One ``[motors.<axis>]`` table of a rotary rig (SI units unless named)."""
 
-    R_a: float = Field(gt=0, allow_inf_nan=False)
-    L_a: float = Field(gt=0, allow_inf_nan=False)
-    k_t: float = Field(gt=0, allow_inf_nan=False)
-    k_b: float = Field(gt=0, allow_inf_nan=False)
-    J_m: float = Field(ge=0, allow_inf_nan=False)
-    c_m: float = Field(ge=0, allow_inf_nan=False)
-    k_g: float = Field(gt=0, allow_inf_nan=False)
-    d: float = Field(gt=0, allow_inf_nan=False)
-    V_max: float = Field(gt=0, allow_inf_nan=False)
-    deadband_pos: float = Field(0.0, ge=0, allow_inf_nan=False)
-    deadband_neg: float = Field(0.0, ge=0, allow_inf_nan=False)
-    adc_zero_count: float | None = Field(None, allow_inf_nan=False)
-    adc_deg_per_count: float | None = Field(None, gt=0, allow_inf_nan=False)
-    pwm_zero_count: float = Field(128.0, ge=0, le=255, allow_inf_nan=False)
-    pwm_full_scale_counts: float = Field(127.0, gt=0, le=255, allow_inf_nan=False)
+    R_a: Resistance
+    L_a: Inductance
+    k_t: MotorConstant
+    k_b: MotorConstant
+    J_m: RotorInertia
+    c_m: MotorDamping
+    k_g: GearRatio
+    d: ForceArm
+    V_max: Voltage
+    deadband_pos: Deadband = 0.0
+    deadband_neg: Deadband = 0.0
+    adc_zero_count: AdcCount | None = None
+    adc_deg_per_count: AdcScale | None = None
+    pwm_zero_count: PwmCount = 128.0
+    pwm_full_scale_counts: PwmScale = 127.0
 
     @model_validator(mode="after")
     def _deadband_below_supply(self) -> MotorSpec:
@@ -68,12 +97,26 @@ class MotorSpec(Spec):
 
 
 class YawMotorSpec(MotorSpec):
-    slack_deg: float = Field(0.0, ge=0, allow_inf_nan=False)
-    k_s: float | None = Field(None, gt=0, allow_inf_nan=False)
-    c_s: float = Field(0.0, ge=0, allow_inf_nan=False)
-    J_d: float = Field(0.0, ge=0, allow_inf_nan=False)
-    bearing_coulomb: float = Field(0.0, ge=0, allow_inf_nan=False)
-    bearing_viscous: float = Field(0.0, ge=0, allow_inf_nan=False)
+    """``[motors.yaw]``: the motor chain, plus the free play and spring of paper 001's "sprung mass"."""
+
+    slack_deg: Annotated[float, ranged(0.0, 90.0, "deg", "free play of a drive is degrees; 90° is no drive at all")] = (
+        0.0
+    )
+    k_s: (
+        Annotated[
+            float,
+            ranged(0.0, 1e8, "N m/rad", "stiffer than 1e8 N m/rad is a rigid shaft, so leave k_s out", lo_open=True),
+        ]
+        | None
+    ) = None
+    c_s: Annotated[float, ranged(0.0, 1e6, "N m s/rad", "a spring's damping is a fraction of its critical damping")] = (
+        0.0
+    )
+    J_d: Annotated[float, ranged(0.0, 1e4, "kg m²", "a drive ring is lighter than the platform it turns")] = 0.0
+    bearing_coulomb: Annotated[
+        float, ranged(0.0, 1e5, "N m", "a bearing's friction torque is below the motor's stall torque")
+    ] = 0.0
+    bearing_viscous: Annotated[float, ranged(0.0, 1e5, "N m s/rad", "a bearing's viscous friction is small")] = 0.0
 
 
 class MotorsSpec(Spec):
@@ -84,13 +127,19 @@ class MotorsSpec(Spec):
     yaw: YawMotorSpec | None = None
 
 
+# PID gains act on ADC counts and give PWM counts (one byte): a gain of 1000 saturates on a thousandth of a count.
+PidGain = Annotated[
+    float, ranged(0.0, 1e3, "", "above 1000 the 8-bit output saturates on a thousandth of an ADC count")
+]
+
+
 class PidAxisSpec(Spec):
     """One axis of the ``[pid]`` table: paper 001's gains (``K_i`` per second, ``K_d`` in seconds)."""
 
-    kp: NonNegativeFloat
-    ki: NonNegativeFloat = 0.0
-    kd: NonNegativeFloat = 0.0
-    tau_f: NonNegativeFloat = 0.0
+    kp: PidGain
+    ki: PidGain = 0.0
+    kd: PidGain = 0.0
+    tau_f: Annotated[float, ranged(0.0, 10.0, "s", "a derivative filter slower than 10 s removes the derivative")] = 0.0
 
 
 class PidTableSpec(Spec):
@@ -101,9 +150,11 @@ class PidTableSpec(Spec):
     """
 
     source: str = ""
-    sample_time_s: PositiveFloat = 0.07
-    ema_alpha: float = Field(0.5, gt=0, le=1, allow_inf_nan=False)
-    integral_limit: NonNegativeFloat = 20.0
+    sample_time_s: Annotated[float, ranged(1e-4, 10.0, "s", "a control loop runs at 0.1 Hz to 10 kHz")] = 0.07
+    ema_alpha: Annotated[
+        float, ranged(0.0, 1.0, "", "an EMA coefficient is a fraction; 1 is no filter", lo_open=True)
+    ] = 0.5
+    integral_limit: Annotated[float, ranged(0.0, 1e6, "counts", "the clamp on the integral of an 8-bit error")] = 20.0
     roll: PidAxisSpec
     pitch: PidAxisSpec
     yaw: PidAxisSpec
@@ -115,20 +166,44 @@ class LiveMappingSpec(Spec):
     Every field is optional; the mapping's defaults fill the rest (and check the values).
     """
 
-    roll_gain: FiniteFloat | None = None
-    pitch_gain: FiniteFloat | None = None
-    yaw_gain: FiniteFloat | None = None
-    margin_deg: NonNegativeFloat | None = None
-    knee_fraction: FiniteFloat | None = None
-    yaw_washout_s: PositiveFloat | None = None
-    max_gap_s: PositiveFloat | None = None
+    # Rig angle per aircraft angle; negative mirrors an axis.  Beyond 10 the rig exaggerates the aircraft tenfold.
+    roll_gain: (
+        Annotated[float, ranged(-10.0, 10.0, "", "a rig that turns ten times the aircraft's angle is a slip")] | None
+    ) = None
+    pitch_gain: (
+        Annotated[float, ranged(-10.0, 10.0, "", "a rig that turns ten times the aircraft's angle is a slip")] | None
+    ) = None
+    yaw_gain: (
+        Annotated[float, ranged(-10.0, 10.0, "", "a rig that turns ten times the aircraft's angle is a slip")] | None
+    ) = None
+    margin_deg: Annotated[float, ranged(0.0, 90.0, "deg", "a margin is a part of the travel")] | None = None
+    knee_fraction: (
+        Annotated[float, ranged(0.0, 1.0, "", "the knee is a fraction of the limit", hi_open=True)] | None
+    ) = None
+    yaw_washout_s: (
+        Annotated[float, ranged(0.0, 3600.0, "s", "a yaw washout slower than an hour never returns", lo_open=True)]
+        | None
+    ) = None
+    max_gap_s: (
+        Annotated[float, ranged(0.0, 60.0, "s", "telemetry silent for a minute is lost, not late", lo_open=True)] | None
+    ) = None
+
+
+# An axis with end stops travels less than a full turn each way.
+Angle = Annotated[float, ranged(-360.0, 360.0, "deg", "an axis with end stops turns less than a full turn each way")]
 
 
 class RotaryAxisSpec(Spec):
-    min_angle_deg: FiniteFloat
-    max_angle_deg: FiniteFloat
-    max_rate_deg_s: PositiveFloat
-    max_acceleration_deg_s2: PositiveFloat
+    """``[roll]``, ``[pitch]``, ``[yaw]``: travel and limits of one axis."""
+
+    min_angle_deg: Angle
+    max_angle_deg: Angle
+    max_rate_deg_s: Annotated[
+        float, ranged(0.1, 3600.0, "deg/s", "slower than 0.1 °/s cannot cue; 3600 °/s is ten turns a second")
+    ]
+    max_acceleration_deg_s2: Annotated[
+        float, ranged(0.1, 1e5, "deg/s²", "below 0.1 °/s² nothing starts; 1e5 °/s² is beyond any motor-driven seat")
+    ]
 
 
 class RotarySpec(Spec):
@@ -141,7 +216,9 @@ class RotarySpec(Spec):
     yaw: RotaryAxisSpec
     platform: BodySpec
     #: Distance from the pivot to the platform centroid along −z (paper 001's z̄), m.
-    centroid_height: NonNegativeFloat = 0.0
+    centroid_height: Annotated[
+        float, ranged(0.0, 10.0, "m", "the pivot is inside the rig, well within 10 m of the centroid")
+    ] = 0.0
     #: Per-axis DC-motor chains (paper 001 Fig. 3); the plant needs all three.
     motors: MotorsSpec = MotorsSpec()
     #: The PID gains the live stage runs (tuned by ``motionbase experiment rotary-rig``), with their provenance.
@@ -193,6 +270,21 @@ def rotary_rig_from_spec(spec: RotarySpec, where: str) -> RotaryRig:
         s: RotaryAxisSpec = getattr(spec, name)
         if s.min_angle_deg >= s.max_angle_deg:
             raise ConfigError(f"{where}: {name}.min_angle_deg must be below {name}.max_angle_deg")
+        if not s.min_angle_deg <= 0.0 <= s.max_angle_deg:  # the live stage rests and fades to 0
+            raise ConfigError(
+                f"{where}: {name}.min_angle_deg: the travel [{s.min_angle_deg:g}, {s.max_angle_deg:g}] deg "
+                "must include the neutral angle 0"
+            )
+        # The live stage parks at min_angle: its soft start and park must finish within MAX_PARK_TIME_S.
+        problem = move_time_refusal(
+            {"park": np.array([s.max_angle_deg - s.min_angle_deg]), "soft start": np.array([-s.min_angle_deg])},
+            np.array([s.max_rate_deg_s]),
+            np.array([s.max_acceleration_deg_s2]),
+            (f"{name}.max_rate_deg_s", f"{name}.max_acceleration_deg_s2"),
+            ("deg", "deg/s", "deg/s²"),
+        )
+        if problem:
+            raise ConfigError(f"{where}: {problem}")
         axes[name] = RotaryAxis(
             np.radians(s.min_angle_deg),
             np.radians(s.max_angle_deg),

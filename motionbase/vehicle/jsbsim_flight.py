@@ -74,12 +74,48 @@ Scenarios
 
 The integration step is the output interval divided by the smallest integer
 that makes it at most 1/120 s (JSBSim's usual rate): 200 Hz for 100 Hz output.
+
+Bounds
+------
+The output rate is between :data:`MIN_SAMPLE_RATE_HZ` (1 Hz) and
+:data:`MAX_SAMPLE_RATE_HZ` (1000 Hz): JSBSim integrates at
+:data:`MIN_INTEGRATION_RATE_HZ` (120 Hz) or faster anyway, and a motion
+platform's servo loop runs at 1 kHz or slower, so a faster output only costs
+memory (10⁹ Hz would need gigabytes before the first second).  A flight holds
+at most :data:`MAX_FLIGHT_SAMPLES` (10⁶) samples in memory — 2.8 h at 100 Hz,
+16.7 min at 1 kHz, about 0.5 GB at the peak; a longer one is refused before it
+starts (the script's end time × the rate) or when it reaches the bound (a
+script that resets itself), naming ``duration_s``.  Every bundled script but
+four (3 h and longer) fits at 100 Hz.
+
+Re-initialisation inside a script
+---------------------------------
+A script may trim the aircraft again (``simulation/do_simple_trim``) or reset
+it to its initial conditions (``simulation/reset``) in mid-flight:
+``scripts/c172_elevator_doublet.xml`` trims at t = 1 s and again at 20 s, which
+sets the yaw rate from 8.5 °/s to 0 in one step, a jump no physical motion
+explains (the washout answers it with a 2.5 g spike).  The flight watches
+JSBSim's own signals after every integration step — ``simulation/trim-completed``
+(set by every successful trim; cleared here after each) and
+``simulation/sim-time-sec`` going back (a reset) — and the recording starts
+with the first sample after the last one; :attr:`FlightRecord.notes` says so
+("JSBSim re-initialised the aircraft 2 times (the script's trim at t = 1.00 s,
+trim at t = 20.00 s); the recording starts after the last (the first 20.00 s
+are dropped)").  Times stay
+those of the flight from its start (monotonic through a reset), so the
+recording of the doublet runs from t = 20 s to 40 s.  ``duration_s`` bounds
+the time flown, the dropped part included.  The built-in scenarios trim in
+their set-up, before the first sample: they are never cut.  JSBSim's signals, not a
+jump in the data, decide: its sampled ω̇ spikes at gear contact (up to 5× the
+step it should explain at 100 Hz, more at 20 Hz in the bundled scripts), so a
+threshold on "a step no ω̇ explains" either misses a re-trim or cries wolf.
 """
 
 from __future__ import annotations
 
 import math
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -96,6 +132,12 @@ from motionbase.vehicle.reference_point import at_reference_point
 FT = 0.3048  #: m per foot (exact)
 INCH = 0.0254  #: m per inch (exact)
 MIN_INTEGRATION_RATE_HZ = 120.0
+#: Hz: a slower output would not describe a flight's motion cues (the washout's bands reach 1 Hz and more).
+MIN_SAMPLE_RATE_HZ = 1.0
+#: Hz: JSBSim integrates at ≥ MIN_INTEGRATION_RATE_HZ anyway, and a motion platform's servo loop runs at ≤ 1 kHz.
+MAX_SAMPLE_RATE_HZ = 1000.0
+#: Samples a flight may hold in memory (about 0.5 GB at the peak): 2.8 h at 100 Hz, 16.7 min at 1 kHz.
+MAX_FLIGHT_SAMPLES = 1_000_000
 SCRIPT_PREFIX = "jsbsim:"
 
 _FORCE = ("forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs")
@@ -106,6 +148,8 @@ _ATTITUDE = ("attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad")
 _EYE = ("metrics/eyepoint-x-in", "metrics/eyepoint-y-in", "metrics/eyepoint-z-in")
 _CG = ("inertia/cg-x-in", "inertia/cg-y-in", "inertia/cg-z-in")
 _STATE = _FORCE + (_MASS,) + _RATES + _RATE_RATES + _ATTITUDE + _EYE + _CG
+# Set to 1 by every successful trim (FGFDMExec::DoTrim); cleared here to see the next one.
+_TRIM_COMPLETED = "simulation/trim-completed"
 
 #: A pilot: called before every integration step with the executive and the sim time (s).
 Pilot = Callable[[jsbsim.FGFDMExec, float], None]
@@ -145,6 +189,10 @@ class FlightRecord:
         JSBSim model name.
     integration_dt : float
         JSBSim step, s.
+    notes : tuple of str
+        What a run summary should record about the flight: a re-initialisation
+        inside the script and the part of the flight dropped before it.  Empty
+        for the built-in scenarios.
     """
 
     motion: VehicleMotion
@@ -153,6 +201,7 @@ class FlightRecord:
     properties: Mapping[str, np.ndarray]
     aircraft: str
     integration_dt: float
+    notes: tuple[str, ...] = ()
 
 
 # The logger API arrived in jsbsim 1.3; with an older jsbsim only the debug level quiets it.
@@ -447,14 +496,17 @@ def load_scenario(name: str, sample_rate_hz: float = 100.0, duration_s: float | 
     name : str
         A name from :func:`list_scenarios`, or ``"jsbsim:<script path>"``.
     sample_rate_hz : float
-        Output rate, Hz.
+        Output rate, Hz, from :data:`MIN_SAMPLE_RATE_HZ` to :data:`MAX_SAMPLE_RATE_HZ`.
     duration_s : float, optional
         Length of the flight, s; default the scenario's own (a script's end time).
+        A script's re-initialisation (module docstring) drops the part before it.
 
     Raises
     ------
     ConfigError
-        Unknown scenario, missing or unreadable script, bad rate or duration.
+        Unknown scenario, missing or unreadable script, bad rate or duration,
+        more than :data:`MAX_FLIGHT_SAMPLES` samples, or a re-initialisation that
+        leaves nothing to record.
     """
     return run_scenario(name, sample_rate_hz, duration_s).motion
 
@@ -465,9 +517,11 @@ def run_scenario(
     """Fly a scenario and return the motion at the eye and at the CG, and the recorded properties.
 
     Parameters are those of :func:`load_scenario`, plus ``record``: extra JSBSim
-    property names to sample along (returned as-is, in JSBSim's units).
+    property names to sample along (returned as-is, in JSBSim's units).  The
+    record's ``notes`` name a re-initialisation inside a script and where the
+    recording starts (module docstring).
     """
-    sample_rate_hz = _positive("sample_rate_hz", sample_rate_hz)
+    sample_rate_hz = _sample_rate(sample_rate_hz)  # before anything is allocated
     duration_s = None if duration_s is None else _positive("duration_s", duration_s)
     record = (record,) if isinstance(record, str) else tuple(record)
     if not isinstance(name, str):
@@ -481,6 +535,7 @@ def run_scenario(
         end_s = duration_s if scenario is None else min(duration_s, scenario.duration_s)
     else:
         end_s = scenario.duration_s if scenario is not None else math.inf  # a script stops itself
+    _check_samples(_script_end(script) if math.isinf(end_s) else end_s, sample_rate_hz)
 
     with _quiet_jsbsim() as log, tempfile.TemporaryDirectory(prefix="motionbase-jsbsim-") as scratch:
         fdm = jsbsim.FGFDMExec(str(root))  # before the try: its finally drops it
@@ -503,7 +558,7 @@ def run_scenario(
             for prop in record:
                 if not manager.hasNode(prop):
                     raise ConfigError(f"record: JSBSim has no property {prop!r}")
-            state, extra, t = _fly(fdm, pilot, substeps, end_s, sample_rate_hz, record)
+            state, extra, t, reinits = _fly(fdm, pilot, substeps, end_s, sample_rate_hz, record)
             aircraft = fdm.get_model_name()
         except jsbsim.TrimFailureError as exc:
             raise ConvergenceError(f"JSBSim trim failed: {' '.join(str(exc).split())}") from None
@@ -511,7 +566,40 @@ def run_scenario(
             raise ConfigError(f"JSBSim failed: {' '.join(str(exc).split())}") from None
         finally:
             fdm = None  # close any output file before the scratch directory goes
-    return _record(state, extra, t, record, aircraft, dt)
+    state, extra, t, notes = _after_reinit(state, extra, t, reinits)
+    return _record(state, extra, t, record, aircraft, dt, notes)
+
+
+def _sample_rate(value: object) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        v = math.nan
+    if not MIN_SAMPLE_RATE_HZ <= v <= MAX_SAMPLE_RATE_HZ:  # NaN fails too
+        shown = f"{v:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else repr(value)
+        raise ConfigError(
+            f"sample_rate_hz: must be between {MIN_SAMPLE_RATE_HZ:g} and {MAX_SAMPLE_RATE_HZ:g} Hz, got {shown}"
+        )
+    return v
+
+
+def _script_end(script: Path | None) -> float:
+    """The ``end`` time of a script's ``<run>``, s, or ∞ if it cannot be read (JSBSim reports the reason)."""
+    try:
+        run = ET.parse(script).getroot().find("run")  # type: ignore[arg-type]
+        return float(run.get("end"))  # type: ignore[union-attr, arg-type]
+    except (ET.ParseError, OSError, AttributeError, TypeError, ValueError):
+        return math.inf
+
+
+def _check_samples(end_s: float, rate: float) -> None:
+    """Refuse, before flying, a flight longer than MAX_FLIGHT_SAMPLES samples."""
+    if math.isfinite(end_s) and end_s * rate + 1 > MAX_FLIGHT_SAMPLES:
+        raise ConfigError(
+            f"duration_s: a flight of {end_s:g} s at {rate:g} Hz is {math.floor(end_s * rate) + 1:,} samples, "
+            f"more than the {MAX_FLIGHT_SAMPLES:,} a JSBSim flight may hold in memory; give a shorter "
+            "`duration_s` or a lower `sample_rate_hz`"
+        )
 
 
 def _positive(name: str, value) -> float:
@@ -552,14 +640,49 @@ def _trim(fdm: jsbsim.FGFDMExec, mode: int) -> None:
     fdm.do_trim(mode)  # raises jsbsim.TrimFailureError
 
 
+class _Rows:
+    """Samples appended one row at a time into float blocks (a Python list of floats costs 4× more)."""
+
+    _BLOCK = 65536
+
+    def __init__(self, width: int) -> None:
+        self._blocks: list[np.ndarray] = []
+        self._width, self._n = width, 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(self, row: list[float]) -> None:
+        if self._n % self._BLOCK == 0:
+            self._blocks.append(np.empty((self._BLOCK, self._width)))
+        self._blocks[-1][self._n % self._BLOCK] = row
+        self._n += 1
+
+    def array(self) -> np.ndarray:
+        return np.concatenate(self._blocks)[: self._n] if self._blocks else np.empty((0, self._width))
+
+
 def _fly(fdm, pilot: Pilot | None, substeps: int, end_s: float, rate: float, record: tuple[str, ...]):
-    """Step JSBSim, sampling every ``substeps`` steps; return raw arrays."""
+    """Step JSBSim, sampling every ``substeps`` steps; return raw arrays and the re-initialisations.
+
+    A re-initialisation is ``(row, kind)``: ``row`` is the first sample taken after it.
+    """
     props = _STATE + record
     t0 = fdm.get_sim_time()
     n_max = math.floor(end_s * rate + 1e-9) + 1 if math.isfinite(end_s) else None
-    rows = [[fdm[p] for p in props]]
+    rows = _Rows(len(props))
+    rows.append([fdm[p] for p in props])
+    fdm[_TRIM_COMPLETED] = 0  # the set-up's own trims come before the first sample
+    sim_time = fdm.get_sim_time()
+    reinits: list[tuple[int, str]] = []
     running = True
     while running and (n_max is None or len(rows) < n_max):
+        if len(rows) >= MAX_FLIGHT_SAMPLES:  # a script that resets itself can outrun its end time
+            raise ConfigError(
+                f"duration_s: the flight reached {MAX_FLIGHT_SAMPLES:,} samples ({MAX_FLIGHT_SAMPLES / rate:g} s "
+                f"at {rate:g} Hz), the most a JSBSim flight may hold in memory; give a shorter `duration_s` "
+                "or a lower `sample_rate_hz`"
+            )
         for _ in range(substeps):
             if pilot is not None:
                 pilot(fdm, fdm.get_sim_time())
@@ -567,15 +690,60 @@ def _fly(fdm, pilot: Pilot | None, substeps: int, end_s: float, rate: float, rec
             if not fdm.run():
                 running = False
                 break
+            kind, sim_time = _reinitialised(fdm, sim_time)
+            if kind is not None:
+                reinits.append((len(rows), kind))
         if running:
             rows.append([fdm[p] for p in props])
-    data = np.asarray(rows, dtype=float)
+    data = rows.array()
     t = t0 + np.arange(data.shape[0]) / rate
-    return data[:, : len(_STATE)], data[:, len(_STATE) :], t
+    return data[:, : len(_STATE)], data[:, len(_STATE) :], t, reinits
+
+
+def _reinitialised(fdm, previous_sim_time: float) -> tuple[str | None, float]:
+    """What re-initialised the aircraft in the last step (``"reset"``, ``"trim"``, None) and the sim time."""
+    sim_time = fdm.get_sim_time()
+    if sim_time < previous_sim_time:  # simulation/reset puts the clock back to the initial conditions
+        fdm[_TRIM_COMPLETED] = 0
+        return "reset", sim_time
+    if fdm[_TRIM_COMPLETED]:
+        fdm[_TRIM_COMPLETED] = 0
+        return "trim", sim_time
+    return None, sim_time
+
+
+def _after_reinit(state: np.ndarray, extra: np.ndarray, t: np.ndarray, reinits: list[tuple[int, str]]):
+    """The samples after the last re-initialisation, and the note that says so."""
+    if not reinits:
+        return state, extra, t, ()
+    start = reinits[-1][0]
+    events = [(kind, float(t[min(row, len(t) - 1)])) for row, kind in reinits]
+    if len(events) == 1:
+        what = f"at t = {events[0][1]:.2f} s (the script's {events[0][0]})"
+    else:
+        listed = ", ".join(f"{kind} at t = {at:.2f} s" for kind, at in events)
+        what = f"{len(events)} times (the script's {listed})"
+    if len(t) - start < 2:
+        raise ConfigError(
+            f"JSBSim re-initialised the aircraft {what}, at the end of the flight: nothing is left to record; "
+            "give a longer `duration_s`"
+        )
+    last = "the last" if len(events) > 1 else "it"
+    note = (
+        f"JSBSim re-initialised the aircraft {what}; the recording starts after {last} "
+        f"(the first {t[start] - t[0]:.2f} s are dropped)"
+    )
+    return state[start:], extra[start:], t[start:], (note,)
 
 
 def _record(
-    state: np.ndarray, extra: np.ndarray, t: np.ndarray, record: tuple[str, ...], aircraft: str, dt: float
+    state: np.ndarray,
+    extra: np.ndarray,
+    t: np.ndarray,
+    record: tuple[str, ...],
+    aircraft: str,
+    dt: float,
+    notes: tuple[str, ...] = (),
 ) -> FlightRecord:
     col = {name: state[:, i] for i, name in enumerate(_STATE)}
 
@@ -605,6 +773,7 @@ def _record(
         properties=MappingProxyType(properties),
         aircraft=aircraft,
         integration_dt=dt,
+        notes=notes,
     )
 
 

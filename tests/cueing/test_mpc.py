@@ -209,7 +209,7 @@ def test_preset_loads_and_a_bad_field_is_one_line(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as err:
         mpc.mpc_from_dict(bad, "here")
     assert str(err.value) == "here: constraints.tilt_rate_limit_deg_s: must be a number"
-    with pytest.raises(ConfigError, match=r"^here: horizn: unknown field$"):
+    with pytest.raises(ConfigError, match=r"^here: horizn: unknown field \(did you mean 'horizon'\?\)$"):
         mpc.mpc_from_dict({**data, "horizn": 3.0}, "here")
     with pytest.raises(ConfigError, match=r"^here: rig: "):
         mpc.mpc_from_dict({**data, "rig": "no-such-rig"}, "here")

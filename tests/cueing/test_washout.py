@@ -413,7 +413,7 @@ def test_missing_channel_and_unknown_preset(tmp_path):
         # Negative scales and limits, and numbers out of their physical range.
         (
             ('name = "t"', 'name = "t"\n[input]\nspecific_force_gain = [0.5, -0.5, 1]'),
-            r"input\.specific_force_gain\.1: .*greater than or equal to 0",
+            r"input\.specific_force_gain\.1: must be between 0 and 2 \(.*\), got -0\.5",
         ),
         (('name = "t"', 'name = "t"\n[input]\nangular_velocity_gain = -1'), r"input\.angular_velocity_gain"),
         (('name = "t"', 'name = "t"\n[input]\nspecific_force_limit = [4, 4, 0]'), r"input\.specific_force_limit\.2"),
@@ -423,7 +423,7 @@ def test_missing_channel_and_unknown_preset(tmp_path):
         ),
         (
             ("rate_limit_deg_s = 2.0", "rate_limit_deg_s = 45.0"),
-            r"tilt\.pitch\.rate_limit_deg_s: .*less than or equal to 30",
+            r"tilt\.pitch\.rate_limit_deg_s: must be greater than 0 and at most 30 deg/s \(.*\), got 45",
         ),
         (("[rotational.pitch]\nomega_b = 0.5", "[rotational.pitch]\nomega_b = 500.0"), r"rotational\.pitch\.omega_b"),
         (

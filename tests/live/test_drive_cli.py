@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from motionbase.cli.live import STARTUP_INTERRUPT_LINE
 from motionbase.live.loop import ESTOP_REASON
 from motionbase.live.safety import SafetyModel
 from motionbase.live.sinks import read_actuator_log
@@ -155,8 +156,8 @@ def test_ctrl_c_during_start_up_is_one_line_and_commands_nothing(tmp_path, after
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert len(stderr.strip().splitlines()) == 1 and stderr.startswith("interrupted"), stderr
-    assert "nothing was" in stderr and "Traceback" not in stderr
+    # While importing: the CLI's "error: aborted" (issue 15); once drive runs: its own line, nothing commanded.
+    assert stderr in ("error: aborted\n", STARTUP_INTERRUPT_LINE + "\n"), stderr
     assert not out.exists()
 
 
@@ -172,7 +173,10 @@ def test_the_rotary_rig_flies_a_jsbsim_flight_on_the_simulated_plant(tmp_path):
     stats = json.loads(stats_path.read_text())
     assert stats["parked"] and stats["rig_kind"] == "rotary" and stats["stage"]["plant"] == "sim"
     assert stats["samples_used"] > 100
-    header = out.read_text().splitlines()[0].split(",")
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith(f"# motionbase drive log; run_id={stats['run_id']}; ")
+    assert lines[-1] == f"# end; parked=true; ticks={stats['ticks']}; run_id={stats['run_id']}"
+    header = lines[1].split(",")
     assert header[:4] == ["t", "roll_cmd", "pitch_cmd", "yaw_cmd"] and len(header) == 10
     t, rows = read_actuator_log(out)
     model = rotary_safety_model(load_rotary_rig("rotary-3dof"))

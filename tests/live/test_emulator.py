@@ -517,7 +517,7 @@ def test_drive_two_smc3_boards_over_udp_against_the_emulator(stewart, flight, tm
     _healthy(data, done)
     frames = data["sinks"]["sinks"][0]["frames_written"] + data["sinks"]["sinks"][1]["frames_written"]
     assert f"frames parsed {frames}; garbage bytes 0;" in counters
-    lengths = np.loadtxt(log, delimiter=",", skiprows=1)[:, 1:7]
+    lengths = np.loadtxt(log, delimiter=",", skiprows=2)[:, 1:7]  # the header line, the CSV header
     assert np.all(np.ptp(lengths, axis=0) > 0.02)  # every actuator moved (park, neutral, the flight)
     assert max(data["feedback"]["max_tracking_error"]) < 0.03
 
@@ -561,8 +561,8 @@ def test_drive_the_rotary_rig_closing_its_pid_on_the_emulated_plant(flight, tmp_
         em.kill()
     _healthy(data, done)
     with open(log) as f:
-        header = f.readline().strip().split(",")
-    rows = np.loadtxt(log, delimiter=",", skiprows=1)
+        header = next(line for line in f if not line.startswith("#")).strip().split(",")
+    rows = np.loadtxt(log, delimiter=",", skiprows=2)  # the "# motionbase drive log" line, the header
     roll_cmd, roll = rows[:, header.index("roll_cmd")], rows[:, header.index("roll")]  # rad: safe, measured
     assert np.nanmax(np.abs(roll)) > np.radians(3)  # the emulated rig rolled with the aircraft
     assert np.nanmax(np.abs(roll - roll_cmd)) < np.radians(9)

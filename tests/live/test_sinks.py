@@ -160,13 +160,14 @@ def test_log_file_sink_lines_parse_back(tmp_path):
         for ti, li in zip(t, lengths):
             sink.write(ti, li)
     lines = path.read_text().splitlines()
-    assert lines[0] == "t,length_1,length_2,length_3,length_4,length_5,length_6"
-    assert len(lines) == 51
+    assert lines[0].startswith(f"# motionbase drive log; run_id={sink.run_id}; started_utc=")
+    assert lines[1] == "t,length_1,length_2,length_3,length_4,length_5,length_6"
+    assert len(lines) == 52
     t_back, l_back = sinks.read_actuator_log(path)
     np.testing.assert_array_equal(t_back, t)
     np.testing.assert_array_equal(l_back, lengths)
     # Any CSV reader sees the same numbers.
-    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    table = np.loadtxt(path, delimiter=",", skiprows=2)
     np.testing.assert_array_equal(table[:, 0], t)
     np.testing.assert_array_equal(table[:, 1:], lengths)
 
@@ -192,7 +193,7 @@ def test_log_rows_are_shortest_repr_whatever_the_input(tmp_path):
         ",".join(repr(float(v)) for v in (t, *np.asarray(values, dtype=float).reshape(-1))) + "\n"
         for t, values in zip(times, inputs)
     ]
-    assert path.read_text().splitlines(keepends=True)[1:] == expected
+    assert path.read_text().splitlines(keepends=True)[2:] == expected
     with sinks.LogFileSink(tmp_path / "short.csv", 6) as sink:
         with pytest.raises(DataError, match=r"expected 6 values .*got \(5,\)"):
             sink.write(0.0, np.zeros(5))
@@ -435,7 +436,7 @@ def test_file_sink_record_columns(tmp_path):
         assert _datagrams(sock, 1) == [b"\x80\xff\x00"]
     finally:
         sock.close()
-    assert path.read_text().splitlines()[0] == "t," + ",".join(columns)
+    assert path.read_text().splitlines()[1] == "t," + ",".join(columns)
     t, rows = sinks.read_actuator_log(path)
     np.testing.assert_array_equal(rows, [[0.0, 0.5, -0.5, 128, 255, 0]])
 
@@ -553,4 +554,5 @@ def test_a_device_or_fifo_is_written_to_never_replaced(tmp_path):
         sink.close()
     reader.join(5)
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISFIFO(os.stat(fifo).st_mode)
-    assert got == [b"t,length_1,length_2\n0.0,1.0,2.0\n"]
+    assert len(got) == 1 and got[0].startswith(b"# motionbase drive log; run_id=")
+    assert got[0].split(b"\n", 1)[1] == b"t,length_1,length_2\n0.0,1.0,2.0\n"

@@ -215,7 +215,7 @@ def drive_run(tmp_path_factory, electric):
         duration_s=2.5,
     )
     data = write_stats(stats, out / "stats.json")
-    log = np.loadtxt(out / "drive.csv", delimiter=",", skiprows=1)
+    log = np.loadtxt(out / "drive.csv", delimiter=",", skiprows=2)  # the header line, the CSV header
     return out, data, log
 
 

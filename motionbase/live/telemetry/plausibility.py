@@ -26,6 +26,8 @@ roll φ, yaw ψ of a delivered sample    ≤ 1e6 rad                  unwrapped 
 sample time t                          ≤ 1e10 s                   317 years of simulator uptime
 =====================================  =========================  ==================================
 
+The numbers (all but the raw-angle bound) are shared with the log check
+(:mod:`motionbase.vehicle.log_checks`) and live in :mod:`motionbase.motion`.
 Every value must also be finite.  :func:`raw_ok` checks the values of one
 packet as decoded (before unwrapping), cheaply and without NumPy, for the
 decoders; :func:`plausible` and :func:`reason` check a delivered
@@ -38,7 +40,14 @@ import math
 from collections.abc import Sequence
 
 from motionbase.live.telemetry.sample import TelemetrySample
-from motionbase.motion import STANDARD_GRAVITY
+from motionbase.motion import (
+    MAX_PLAUSIBLE_ANGULAR_ACCELERATION,
+    MAX_PLAUSIBLE_PITCH,
+    MAX_PLAUSIBLE_RATE,
+    MAX_PLAUSIBLE_SPECIFIC_FORCE,
+    MAX_PLAUSIBLE_TIME,
+    MAX_PLAUSIBLE_UNWRAPPED_ANGLE,
+)
 
 __all__ = [
     "MAX_PLAUSIBLE_ANGULAR_ACCELERATION",
@@ -53,13 +62,9 @@ __all__ = [
     "reason",
 ]
 
-MAX_PLAUSIBLE_SPECIFIC_FORCE = 30 * STANDARD_GRAVITY  #: m/s², per component
-MAX_PLAUSIBLE_RATE = 20.0  #: rad/s, per component
-MAX_PLAUSIBLE_ANGULAR_ACCELERATION = 200.0  #: rad/s², per component
-MAX_PLAUSIBLE_PITCH = math.pi / 2 + 1e-3  #: rad
+# The bounds shared with the log check (vehicle.log_checks) live in motionbase.motion; this one is
+# only for packets, which carry roll and yaw before unwrapping.
 MAX_PLAUSIBLE_RAW_ANGLE = 4 * math.pi  #: rad, roll and yaw as a packet sends them
-MAX_PLAUSIBLE_UNWRAPPED_ANGLE = 1e6  #: rad, roll and yaw after unwrapping
-MAX_PLAUSIBLE_TIME = 1e10  #: s
 
 _BOUND = {
     "specific_force": MAX_PLAUSIBLE_SPECIFIC_FORCE,

@@ -220,7 +220,8 @@ def _resolve(host: str, field: str) -> str:
     try:
         return socket.gethostbyname(host)
     except (OSError, UnicodeError) as err:
-        raise ConfigError(f"{field}: cannot resolve host {host!r}: {err}") from None
+        reason = getattr(err, "strerror", None) or err  # "Name or service not known", not "[Errno -2] ..."
+        raise ConfigError(f"{field}: cannot resolve host {host!r}: {reason}") from None
 
 
 # ----------------------------------------------------------------------------- timeline
@@ -367,10 +368,13 @@ class UdpReceiver:
             self._sock.setblocking(False)
             if receive_buffer_bytes is not None:
                 self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, int(receive_buffer_bytes))
-            self._sock.bind((_resolve(host, "host"), int(port)))
+            self._sock.bind((_resolve(host, "source"), int(port)))
+        except ConfigError:
+            self._sock.close()
+            raise
         except OSError as err:
             self._sock.close()
-            raise ConfigError(f"cannot listen for telemetry on {host}:{port}: {err}") from None
+            raise ConfigError(f"source: cannot listen for telemetry on {host}:{port}: {err.strerror or err}") from None
 
     @staticmethod
     def _parse_source(source) -> tuple[str | None, int | None]:
