@@ -70,6 +70,7 @@ __all__ = [
     "initial_state",
     "load_cueing",
     "parameters",
+    "preview_s",
     "register_algorithm",
     "run",
     "step",
@@ -106,6 +107,10 @@ class CueingAlgorithm:
     for_rig : callable(model, StewartRig) -> model, optional
         The model bound to the rig it will move, for an algorithm that uses the rig's limits
         (MPC constrains the actuators); :func:`for_rig` calls it.  ``None``: the model is rig-free.
+    preview_s : callable(model, dt) -> float, optional
+        For an algorithm whose batch ``run`` looks ahead in the recorded series (a previewing MPC):
+        how far, s.  Its ``run`` then takes ``lookahead=`` (the samples after a chunk), so a series
+        cued in chunks gives the whole run's output.  ``None``: the algorithm is causal.
     """
 
     name: str
@@ -120,6 +125,7 @@ class CueingAlgorithm:
     parameters: Callable[[Any], dict[str, Any]]
     from_parameters: Callable[[dict[str, Any]], Any] | None = None
     for_rig: Callable[[Any, StewartRig], Any] | None = None
+    preview_s: Callable[[Any, float], float] | None = None
 
 
 #: The registered algorithms by name (fill it through :func:`register_algorithm`).
@@ -180,10 +186,28 @@ def step(model: Any, state: Any, vehicle_sample: VehicleSample, dt: float) -> tu
 
 
 def run(
-    model: Any, motion: VehicleMotion, state: Any = None, *, trim: bool = False, return_state: bool = False
+    model: Any,
+    motion: VehicleMotion,
+    state: Any = None,
+    *,
+    trim: bool = False,
+    return_state: bool = False,
+    lookahead: VehicleMotion | None = None,
 ) -> PlatformMotion | tuple[PlatformMotion, Any]:
-    """A whole vehicle-motion series; sample for sample the same as :func:`step` in a loop."""
+    """A whole vehicle-motion series; sample for sample the same as :func:`step` in a loop.
+
+    ``lookahead`` (the samples after ``motion``) is for an algorithm that previews the series
+    (:func:`preview_s` > 0); a causal one ignores it.
+    """
+    if lookahead is not None and preview_s(model, motion.dt) > 0.0:
+        return algorithm_of(model).run(model, motion, state, trim=trim, return_state=return_state, lookahead=lookahead)
     return algorithm_of(model).run(model, motion, state, trim=trim, return_state=return_state)
+
+
+def preview_s(model: Any, dt: float) -> float:
+    """How far past a sample the algorithm's batch run looks into the series, s (0 for a causal one)."""
+    look = algorithm_of(model).preview_s
+    return 0.0 if look is None else float(look(model, dt))
 
 
 def parameters(model: Any) -> dict[str, Any]:
@@ -327,5 +351,6 @@ register_algorithm(
         run=mpc.run,
         parameters=mpc.parameters,
         for_rig=mpc.for_rig,
+        preview_s=mpc.preview_s,
     )
 )

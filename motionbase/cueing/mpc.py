@@ -535,11 +535,15 @@ def run(
     *,
     trim: bool = False,
     return_state: bool = False,
+    lookahead: VehicleMotion | None = None,
 ) -> PlatformMotion | tuple[PlatformMotion, MPCState]:
     """MPC cueing of a whole series, with the model's reference mode.
 
     ``causal``: identical, bit for bit, to :func:`step` in a loop.  ``preview``: each update sees the
-    recorded cue at its blocks' midpoints (held at the last sample beyond the end).
+    recorded cue at its blocks' midpoints (held at the last sample beyond the end).  A series cued in
+    chunks passes the samples after the chunk as ``lookahead`` (at least :func:`preview_s` of them, or
+    all that are left): the preview then sees what a run over the whole series would, so the chunks
+    together give that run's output bit for bit.
 
     Parameters
     ----------
@@ -552,6 +556,8 @@ def run(
         Start tilted for the first sample (ignored if ``state`` is given).
     return_state : bool
         Also return the final state (its ``failures`` counts the fallback updates).
+    lookahead : VehicleMotion, optional
+        The samples that follow ``motion`` on the same grid, seen only by the preview.
 
     Returns
     -------
@@ -571,18 +577,27 @@ def run(
     cues = _cue(model, inputs)
     t = motion.t
     n = len(t)
+    seen_t, seen = t, cues  # what the preview sees: the series and the samples after it
+    if lookahead is not None and len(lookahead):
+        ahead = np.concatenate([lookahead.specific_force, lookahead.angular_velocity], axis=1)
+        seen_t, seen = np.concatenate([t, lookahead.t]), np.concatenate([cues, _cue(model, ahead)])
     out = np.empty((n, 18))
     for k in range(n):
         refs = None
         if model.mode == "preview" and s.counters[0] % pr.every == 0:
-            tq = np.minimum(t[k] + pr.mid, t[-1])
-            refs = np.column_stack([np.interp(tq, t, cues[:, j]) for j in range(6)])
+            tq = np.minimum(t[k] + pr.mid, seen_t[-1])
+            refs = np.column_stack([np.interp(tq, seen_t, seen[:, j]) for j in range(6)])
         out[k] = _advance(model, pr, s, cues[k], refs)
     pose, vel, omega, acc, eps = (out[:, a:b].copy() for a, b in OUTPUT_SLICES)
     platform = PlatformMotion(
         t=t, pose=pose, velocity=vel, angular_velocity=omega, acceleration=acc, angular_acceleration=eps
     )
     return (platform, s) if return_state else platform
+
+
+def preview_s(model: MPCCueing, dt: float) -> float:
+    """How far past a sample :func:`run` looks, s: the last block's midpoint in ``preview`` mode, else 0."""
+    return float(np.max(model.problem(dt).mid)) if model.mode == "preview" else 0.0
 
 
 def for_rig(model: MPCCueing, rig: StewartRig) -> MPCCueing:

@@ -330,15 +330,48 @@ def cue_chunks(
     """The :class:`CueRun` of each chunk of ``vehicle_input``, the cueing's state carried from one to the next.
 
     ``cueing`` must be bound to the rig already (:func:`motionbase.cueing.algorithm.for_rig`).
-    Concatenated, the chunks are :func:`run_cue` of the whole motion, sample for sample.
+    Concatenated, the chunks are :func:`run_cue` of the whole motion, sample for sample.  An algorithm
+    that previews the series (:func:`motionbase.cueing.algorithm.preview_s`: the MPC in ``preview``
+    mode) gets each chunk once the chunks after it cover its preview, and those samples as its
+    ``lookahead``, so it sees what the whole run sees; the chunks held meanwhile span the preview only.
     """
     state = None
-    for vehicle in _without_single_sample_tail(vehicle_input.chunks(chunk_rows)):
+    ahead_s = algorithm.preview_s(cueing, vehicle_input.dt)
+    for vehicle, lookahead in _with_lookahead(_without_single_sample_tail(vehicle_input.chunks(chunk_rows)), ahead_s):
         if state is None:  # the first chunk starts as a whole run does: trimmed on its first sample
-            platform, state = algorithm.run(cueing, vehicle, trim=trim, return_state=True)
+            platform, state = algorithm.run(cueing, vehicle, trim=trim, return_state=True, lookahead=lookahead)
         else:
-            platform, state = algorithm.run(cueing, vehicle, state, return_state=True)
+            platform, state = algorithm.run(cueing, vehicle, state, return_state=True, lookahead=lookahead)
         yield cue_run_from_platform(vehicle, rig, cueing, platform)
+
+
+def _with_lookahead(
+    chunks: Iterator[VehicleMotion], ahead_s: float
+) -> Iterator[tuple[VehicleMotion, VehicleMotion | None]]:
+    """Each chunk with the samples after it that lie within ``ahead_s`` of its end (``None`` if 0)."""
+    from motionbase.vehicle.logfile import concat_motion
+
+    if ahead_s <= 0.0:
+        for chunk in chunks:
+            yield chunk, None
+        return
+    held: list[VehicleMotion] = []
+
+    def lookahead() -> VehicleMotion | None:
+        if len(held) < 2:
+            return None
+        after = concat_motion(held[1:])
+        # Through the first sample at or past the preview's end: the preview interpolates up to it.
+        return after.slice(slice(0, int(np.searchsorted(after.t, held[0].t[-1] + ahead_s)) + 1))
+
+    for chunk in chunks:
+        held.append(chunk)
+        while len(held) > 1 and held[-1].t[-1] >= held[0].t[-1] + ahead_s:
+            yield held[0], lookahead()
+            held.pop(0)
+    while held:  # the end of the series: the rest is all there is to see
+        yield held[0], lookahead()
+        held.pop(0)
 
 
 def _without_single_sample_tail(chunks: Iterator[VehicleMotion]) -> Iterator[VehicleMotion]:

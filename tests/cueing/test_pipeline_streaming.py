@@ -79,6 +79,21 @@ def test_streaming_table_equals_the_whole_run(tmp_path, electric, cueing, chunk_
     assert saved["samples"] == len(want) and "columns" in saved
 
 
+@pytest.mark.parametrize("chunk_rows", [150, 700])
+def test_streaming_previewing_mpc_sees_past_each_chunk(tmp_path, electric, chunk_rows):
+    """The MPC in preview mode looks 6 s ahead: in chunks it is handed the samples after each chunk
+    (shorter and longer chunks than its preview), so the table is still the whole run's, bit for bit."""
+    log = flight_log(tmp_path / "flight.parquet")
+    model = load_cueing("mpc:electric-6dof")
+    assert model.mode == "preview"
+    want = cue_frame(run_cue(load_vehicle_motion(str(log)), electric, model))
+    out = tmp_path / "run"
+    run_cue_streaming(open_vehicle(str(log)), electric, model, out, "parquet", chunk_rows=chunk_rows, figures=False)
+    got = read_table(out, "parquet")
+    for column in want.columns:
+        np.testing.assert_array_equal(got[column].to_numpy(), want[column].to_numpy(), err_msg=column)
+
+
 def test_a_last_chunk_of_one_sample_is_joined_to_the_one_before(tmp_path, electric):
     log = flight_log(tmp_path / "flight.parquet", n=300, jitter=0.0)
     vi = open_vehicle(str(log))
