@@ -41,6 +41,7 @@ __all__ = [
     "RUN_MANIFEST",
     "SUMMARY_FILE",
     "check_run_out",
+    "check_new_file",
     "check_writable_file",
     "final_run_dir",
     "is_partial_run_dir",
@@ -69,6 +70,8 @@ _DERIVED_SUFFIXES = (".mp4", ".gif")
 
 #: ``.NAME.partial-PID-RUNID`` and ``.NAME.old-PID-RUNID`` (the pid says whether its writer still lives).
 _TEMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<what>partial|old)-(?P<pid>\d+)-(?P<run_id>[0-9a-f]{32})$")
+#: ``.NAME.PID.HEX.partial``: a file :func:`write_atomic` is writing (or was, when its process was killed).
+_FILE_TEMP_RE = re.compile(r"^\..+\.\d+\.[0-9a-f]{12}\.partial$")
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], object], *, parameter: str = "path") -> Path:
@@ -141,6 +144,20 @@ def prepare_out_dir(path: str | Path, *, parameter: str = "out_dir") -> Path:
         raise ConfigError(f"{parameter}: cannot create {p}: {err.strerror or err}") from None
     if not os.access(p, os.W_OK | os.X_OK):
         raise ConfigError(f"{parameter}: directory {p} is not writable")
+    return p
+
+
+def check_new_file(path: str | Path, *, force: bool = False, parameter: str = "path") -> Path:
+    """:func:`check_writable_file`, and an existing file is refused unless ``force``.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`check_writable_file`, or ``"PARAMETER: PATH exists; use `force` to replace it"``.
+    """
+    p = check_writable_file(path, parameter=parameter)
+    if p.exists() and not force:
+        raise ConfigError(f"{parameter}: {p} exists; use `force` to replace it")
     return p
 
 
@@ -230,17 +247,12 @@ def _fsync_path(path: Path) -> None:
 
 def _manifest_files(root: Path, *, sync: bool) -> dict[str, dict[str, object]]:
     files: dict[str, dict[str, object]] = {}
-    for dirpath, dirnames, filenames in os.walk(root):
-        dirnames.sort()
-        for fname in sorted(filenames):
-            full = Path(dirpath) / fname
-            rel = full.relative_to(root)
-            if rel.as_posix() == RUN_MANIFEST or _is_derived(rel):
-                continue
-            if sync:
-                _fsync_path(full)
-            digest, size = _sha256(full)
-            files[rel.as_posix()] = {"sha256": digest, "bytes": size}
+    for rel in _run_files(root):
+        full = root / rel
+        if sync:
+            _fsync_path(full)
+        digest, size = _sha256(full)
+        files[rel] = {"sha256": digest, "bytes": size}
     return files
 
 
@@ -345,18 +357,56 @@ def check_run_out(out: str | Path, *, force: bool = False, parameter: str = "out
             raise ConfigError(f"{parameter}: cannot read {out}: {err.strerror or err}") from None
         if non_empty and not force:
             raise ConfigError(f"{parameter}: {out} exists; use `force` to replace it")
-        # --force replaces a run, never an arbitrary directory (``--out ~ --force``).
-        if non_empty and not ((p / SUMMARY_FILE).is_file() or (p / RUN_MANIFEST).is_file()):
-            raise ConfigError(
-                f"{parameter}: {out} is not a motionbase run directory (no {SUMMARY_FILE}); "
-                "refusing to replace it, even with `force`"
-            )
+        # --force replaces a run, never an arbitrary directory (``--out ~ --force``), nor files a user put in one.
+        if non_empty:
+            _check_replaceable_run(p, out, parameter)
     base = _existing_ancestor(p.parent)
     if not base.is_dir():
         raise ConfigError(f"{parameter}: cannot create {p}: Not a directory ({base} is a file)")
     if not os.access(base, os.W_OK | os.X_OK):
         raise ConfigError(f"{parameter}: cannot create {p}: Permission denied ({base} is not writable)")
     return p
+
+
+def _is_run_summary(path: Path) -> bool:
+    """Whether ``path`` is a motionbase ``summary.json``: a JSON object naming its run ``kind``."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and isinstance(data.get("kind"), str)
+
+
+def _check_replaceable_run(p: Path, out: str | Path, parameter: str) -> None:
+    """``p`` is a run that ``force`` may replace: its manifest or summary says so, and every file is the run's.
+
+    A ``summary.json`` is a common name; without ``run.json`` it must name a run ``kind``.  With
+    ``run.json``, a file it does not list (other than a derived view) is someone's own: refused.
+    """
+    refuse = "refusing to replace it, even with `force`"
+    if (p / RUN_MANIFEST).is_file():
+        try:
+            manifest = json.loads((p / RUN_MANIFEST).read_text(encoding="utf-8"))
+            listed = set(manifest["files"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ConfigError(f"{parameter}: {out}/{RUN_MANIFEST} is not a run manifest; {refuse}") from None
+        foreign = next((rel for rel in _run_files(p) if rel not in listed), None)
+        if foreign is not None:
+            raise ConfigError(f"{parameter}: {out}/{foreign} is not a file of the run in {out}; {refuse}")
+        return
+    if not _is_run_summary(p / SUMMARY_FILE):
+        raise ConfigError(f"{parameter}: {out} is not a motionbase run directory (no {SUMMARY_FILE}); {refuse}")
+
+
+def _run_files(root: Path) -> Iterator[str]:
+    """Relative paths of the files of a run directory, but its manifest, derived views and write temporaries."""
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames.sort()
+        for fname in sorted(filenames):
+            rel = (Path(dirpath) / fname).relative_to(root)
+            if rel.as_posix() == RUN_MANIFEST or _is_derived(rel) or _FILE_TEMP_RE.match(fname):
+                continue
+            yield rel.as_posix()
 
 
 def _make_parents(parent: Path, parameter: str) -> list[Path]:
@@ -445,6 +495,8 @@ def run_directory(out: str | Path, *, force: bool = False, parameter: str = "out
         raise
     try:
         _write_manifest(tmp, run_id)
+        # ``out`` may have appeared or changed while the run ran (another run, a user): check it again.
+        check_run_out(out, force=force, parameter=parameter)
         old = _swap_into_place(tmp, target, run_id)
     except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)  # not yet swapped: still the new run's directory
@@ -498,4 +550,7 @@ def verify_run_dir(path: str | Path) -> dict:
         digest, size = _sha256(full)
         if size != entry.get("bytes") or digest != entry["sha256"]:
             raise _mismatch(p, rel, f"does not match {RUN_MANIFEST}")
+    foreign = next((rel for rel in _run_files(p) if rel not in files), None)
+    if foreign is not None:  # a table copied in from another run would be read in place of this run's
+        raise _mismatch(p, foreign, f"is not listed in {RUN_MANIFEST}")
     return manifest

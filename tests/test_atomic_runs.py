@@ -535,3 +535,50 @@ def test_a_symbolic_link_to_a_run_keeps_pointing_at_the_new_run(tmp_path):
         _write_run(tmp, 6, "new")
     assert link.is_symlink() and _assert_complete(link) == "new" and _assert_complete(real) == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+def test_a_run_never_replaces_what_appeared_at_out_while_it_ran(tmp_path):
+    """``--out`` is checked again just before the swap: a directory made meanwhile (by a user, or a second
+    run to the same place) is not swapped away without ``force``, and the finished run's temporary goes."""
+    out = tmp_path / "X"
+    with pytest.raises(ConfigError, match=r"X exists; use `force` to replace it"):
+        with run_directory(out) as tmp:
+            (tmp / "summary.json").write_text('{"kind": "demo"}')
+            out.mkdir()
+            (out / "thesis.tex").write_text("precious")
+    assert sorted(p.name for p in out.iterdir()) == ["thesis.tex"]
+    assert [p.name for p in tmp_path.iterdir()] == ["X"]
+
+
+def test_force_replaces_only_a_run_and_only_its_own_files(tmp_path):
+    """A ``summary.json`` alone is a common name: without a run ``kind`` it is no run to replace; a run with
+    a manifest that holds a file it does not list (the user's) is not replaced either."""
+    lookalike = tmp_path / "V"
+    lookalike.mkdir()
+    (lookalike / "summary.json").write_text("{}")
+    (lookalike / "thesis.tex").write_text("keep")
+    with pytest.raises(ConfigError, match=r"not a motionbase run directory"):
+        check_run_out(lookalike, force=True)
+    run = tmp_path / "R"
+    with run_directory(run) as tmp:
+        (tmp / "summary.json").write_text('{"kind": "demo"}')
+    check_run_out(run, force=True)  # a run of its own files: replaceable
+    (run / "report.html").write_text("<html>")  # a derived view does not count
+    check_run_out(run, force=True)
+    (run / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match=r"R/notes.txt is not a file of the run"):
+        check_run_out(run, force=True)
+
+
+def test_verify_run_dir_refuses_a_file_the_manifest_does_not_list(tmp_path):
+    """A table copied in from another run would be read in place of this run's (a Parquet beside a CSV run)."""
+    run = tmp_path / "B"
+    with run_directory(run) as tmp:
+        (tmp / "summary.json").write_text('{"kind": "cue"}')
+        (tmp / "cue.csv").write_text("t\n0\n")
+    verify_run_dir(run)
+    (run / ".cue.csv.123.0123456789ab.partial").write_text("a killed write's leftover is not the run's")
+    verify_run_dir(run)
+    (run / "cue.parquet").write_bytes(b"from another run")
+    with pytest.raises(DataError, match=r"B/cue.parquet is not listed in run.json"):
+        verify_run_dir(run)

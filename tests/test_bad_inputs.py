@@ -447,6 +447,7 @@ DRIVE_CASES = [
     case("D31", f"{DRIVE} --sink file:{{w}}/drive.csv", 2, "--sink", "--force", setup=_file("drive.csv")),
     case("D32", f"{DRIVE} --stats {{fx}}/adir.csv", 2, "--stats"),
     case("D33", f"{DRIVE} --stats /nonexistent/stats.json", 2, "--stats"),
+    case("D33b", f"{DRIVE} --stats {{w}}/stats.json", 2, "--stats", "--force", setup=_file("stats.json")),
     case("D34", f"{DRIVE} --accept-from 1.2.3.4", 2, "--accept-from", "replay:"),
     case("D35", f"{DRIVE} --accept-from 1.2.3.4:abc", 2, "--accept-from"),
     case("D36", f"{DRIVE} --accept-from 1.2.3.4:99999", 2, "--accept-from"),

@@ -15,7 +15,6 @@ from motionbase.cli.app import (
     CueingOption,
     RigOption,
     WashoutOption,
-    _check_writable,
     _cueing_context,
     _fmt_or_dash,
     _load_cueing,
@@ -25,6 +24,7 @@ from motionbase.cli.app import (
 )
 from motionbase.cli.argv import DEFAULT_DASHBOARD
 from motionbase.errors import ConfigError
+from motionbase.io import check_new_file
 
 #: The line ``drive`` prints when Ctrl-C (or SIGTERM) comes before its loop ran.
 STARTUP_INTERRUPT_LINE = "interrupted before the loop started; nothing was commanded"
@@ -59,7 +59,11 @@ def drive_command(
         ),
     ] = None,
     force: Annotated[
-        bool, typer.Option("--force", help="Let a file: sink replace an existing file (once the first row is written).")
+        bool,
+        typer.Option(
+            "--force",
+            help="Let a file: sink replace an existing file (once the first row is written), and --stats one.",
+        ),
     ] = False,
     plant: Annotated[
         Optional[str],
@@ -175,7 +179,7 @@ def _drive(source, rig, cueing, washout, sinks, force, plant, feedback, rate, du
         raise ConfigError(f"--rate: must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, got {rate:g}")
     r = load_rig(rig)
     if stats:
-        _check_writable(stats, "--stats")
+        check_new_file(stats, force=force, parameter="--stats")  # another run's statistics are not replaced silently
     filt = parse_accept_from(source_filter) if source_filter else None
     stage, w = _stage(r, rig, cueing, washout, plant, feedback, rate, timeout)
     # The dashboard listens before anything is opened or warmed up: a port in use is one line, nothing commanded.

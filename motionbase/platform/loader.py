@@ -9,6 +9,7 @@ neutral is inside every actuator's stroke.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from motionbase.platform.rig import (
     StewartSpec,
     paper000_joints,
 )
-from motionbase.platform.workspace import TRANSITION_LIMIT_FRACTION, smooth_move_time
+from motionbase.platform.workspace import smooth_move_time
 from motionbase.presets.schema import validate
 
 #: Largest Jacobian condition number at neutral for which six legs are taken to
@@ -84,12 +85,12 @@ def move_time_refusal(
         if t <= MAX_PARK_TIME_S:
             continue
         j = int(np.argmax([smooth_move_time(d[k], v[k], a[k]) for k in range(d.size)]))
-        speed_limited = 1.5 * d[j] / (TRANSITION_LIMIT_FRACTION * v[j]) >= np.sqrt(
-            6.0 * d[j] / (TRANSITION_LIMIT_FRACTION * a[j])
-        )
+        # The limit that makes it slow: the same move time with the other limit taken away.
+        speed_limited = smooth_move_time(d[j], v[j], np.inf) >= smooth_move_time(d[j], np.inf, a[j])
         field, value, unit = (fields[0], v[j], units[1]) if speed_limited else (fields[1], a[j], units[2])
+        shown = math.ceil(round(t * 10.0, 6)) / 10.0  # rounded up: never "would take 60 s (at most 60 s allowed)"
         return (
-            f"{field}: the {move} move over {d[j]:.4g} {units[0]} would take {t:.3g} s at {value:g} {unit} "
+            f"{field}: the {move} move over {d[j]:.4g} {units[0]} would take {shown:.4g} s at {value:g} {unit} "
             f"(at most {MAX_PARK_TIME_S:g} s allowed)"
         )
     return None

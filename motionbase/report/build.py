@@ -85,7 +85,7 @@ from motionbase.io import (
     REPORT_FILE,
     RUN_MANIFEST,
     SUMMARY_FILE,
-    check_writable_file,
+    check_new_file,
     final_run_dir,
     is_partial_run_dir,
     verify_run_dir,
@@ -182,11 +182,7 @@ def check_report_out(out_path: str | Path, *, force: bool = False, parameter: st
         ``out_path`` is a directory, exists and not ``force``, or its directory
         does not exist or is not writable (names ``parameter``).
     """
-    out = Path(out_path)
-    check_writable_file(out, parameter=parameter)
-    if out.exists() and not force:
-        raise ConfigError(f"{parameter}: {out} exists; use `force` to replace it")
-    return out
+    return check_new_file(out_path, force=force, parameter=parameter)
 
 
 def _as_final(content: ReportContent, tmp: Path) -> ReportContent:

@@ -72,17 +72,20 @@ class VehicleInput:
         return self._chunks(rows, read_rows)
 
 
-def time_window(t: np.ndarray, start_s: float | None = None, duration_s: float | None = None) -> tuple[int, int]:
+def time_window(
+    t: np.ndarray, start_s: float | None = None, duration_s: float | None = None, *, origin: float | None = None
+) -> tuple[int, int]:
     """The rows ``[first, stop)`` of times ``t`` within ``start_s`` and ``duration_s`` of the first.
 
-    A row is kept when ``t[0] + start_s <= t <= t[0] + start_s + duration_s``.
+    A row is kept when ``t0 + start_s <= t <= t0 + start_s + duration_s``, ``t0`` being ``origin``
+    (default ``t[0]``: a JSBSim flight whose start was dropped counts from the flight's first sample).
 
     Raises
     ------
     ConfigError
         No sample is left after ``start_s``.
     """
-    t0 = float(t[0])
+    t0 = float(t[0]) if origin is None else float(origin)
     begin = t0 + (start_s or 0.0)
     first = int(np.searchsorted(t, begin, side="left")) if start_s else 0
     stop = t.shape[0] if duration_s is None else int(np.searchsorted(t, begin + duration_s, side="right"))
@@ -120,19 +123,27 @@ def load_vehicle_motion(
     """
     _check_window(start_s, duration_s)
     if vehicle.startswith(JSBSIM_PREFIX):
-        motion = _fly(vehicle, sample_rate_hz, start_s, duration_s).motion
-        return motion.slice(slice(*time_window(motion.t, start_s)))  # the flight's length is the duration
+        record = _fly(vehicle, sample_rate_hz, start_s, duration_s)
+        motion = record.motion  # flown for start + duration: the flight's length is the duration
+        return motion.slice(slice(*time_window(motion.t, start_s, origin=record.flight_start_s)))
     from motionbase.vehicle.logfile import ANGULAR_ACCELERATION, open_log, read_motion
 
     _check_log_path(vehicle)
     motion = read_motion(vehicle)
+    t0 = float(motion.t[0])  # --start counts from the log's first row
     first, stop = time_window(motion.t, start_s, duration_s)
     motion = motion.slice(slice(first, stop))
     if checks is not None:
         log = open_log(vehicle)
         given = {k: v for k, v in _columns(motion).items() if k in log.columns or k not in ANGULAR_ACCELERATION}
         check_chunk(
-            given, source=log.source, row_offset=first, line_offset=log.line_offset, checks=checks, previous_t=None
+            given,
+            source=log.source,
+            row_offset=first,
+            line_offset=log.line_offset,
+            checks=checks,
+            previous_t=None,
+            first_t=t0,
         )
     return motion
 
@@ -166,7 +177,7 @@ def open_vehicle(
     if spec.startswith(JSBSIM_PREFIX):
         record = _fly(spec, sample_rate_hz, start_s, duration_s)
         motion = record.motion
-        motion = resample_uniform(motion.slice(slice(*time_window(motion.t, start_s))))
+        motion = resample_uniform(motion.slice(slice(*time_window(motion.t, start_s, origin=record.flight_start_s))))
         _check_samples(len(motion), spec, start_s, duration_s)
         return VehicleInput(
             spec,

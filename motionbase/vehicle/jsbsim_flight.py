@@ -114,11 +114,13 @@ threshold on "a step no ω̇ explains" either misses a re-trim or cries wolf.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 
@@ -193,6 +195,9 @@ class FlightRecord:
         What a run summary should record about the flight: a re-initialisation
         inside the script and the part of the flight dropped before it.  Empty
         for the built-in scenarios.
+    flight_start_s : float, optional
+        The time of the flight's first sample, the dropped part included: ``--start`` and ``--duration``
+        count from it, as the flight flown for them does.
     """
 
     motion: VehicleMotion
@@ -202,6 +207,7 @@ class FlightRecord:
     aircraft: str
     integration_dt: float
     notes: tuple[str, ...] = ()
+    flight_start_s: float | None = None
 
 
 # The logger API arrived in jsbsim 1.3; with an older jsbsim only the debug level quiets it.
@@ -558,7 +564,8 @@ def run_scenario(
             for prop in record:
                 if not manager.hasNode(prop):
                     raise ConfigError(f"record: JSBSim has no property {prop!r}")
-            state, extra, t, reinits = _fly(fdm, pilot, substeps, end_s, sample_rate_hz, record)
+            with _working_directory(scratch):  # a script's linearisation writes <model>_lin.sce to the cwd
+                state, extra, t, reinits = _fly(fdm, pilot, substeps, end_s, sample_rate_hz, record)
             aircraft = fdm.get_model_name()
         except jsbsim.TrimFailureError as exc:
             raise ConvergenceError(f"JSBSim trim failed: {' '.join(str(exc).split())}") from None
@@ -566,8 +573,23 @@ def run_scenario(
             raise ConfigError(f"JSBSim failed: {' '.join(str(exc).split())}") from None
         finally:
             fdm = None  # close any output file before the scratch directory goes
+    flight_start_s = float(t[0]) if len(t) else None
     state, extra, t, notes = _after_reinit(state, extra, t, reinits)
-    return _record(state, extra, t, record, aircraft, dt, notes)
+    return replace(_record(state, extra, t, record, aircraft, dt, notes), flight_start_s=flight_start_s)
+
+
+@contextmanager
+def _working_directory(path: str) -> Iterator[None]:
+    """Run in ``path`` and come back, in the main thread only (the cwd is the whole process's)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(before)
 
 
 def _sample_rate(value: object) -> float:

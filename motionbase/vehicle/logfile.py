@@ -422,16 +422,19 @@ class LogTiming:
     equal_step : float or None
         The step when every step of the file is exactly the first one (numpy.gradient then uses its
         equal-step formulas), else None.
+    first_t : float or None
+        The file's first time (a gap's message gives ``--start`` counted from it).
     """
 
     rows: int
     equal_step: float | None
+    first_t: float | None = None
 
     @classmethod
     def of(cls, t: np.ndarray) -> LogTiming:
         """The timing of a time column (:func:`read_log_time`)."""
         n = t.shape[0]
-        return cls(n, float(t[1] - t[0]) if n >= 2 and _all_steps_equal(t) else None)
+        return cls(n, float(t[1] - t[0]) if n >= 2 and _all_steps_equal(t) else None, float(t[0]) if n else None)
 
 
 def iter_motion_rows(
@@ -472,6 +475,7 @@ def iter_motion_rows(
             line_offset=log.line_offset,
             checks=checks,
             previous_t=previous_t,
+            first_t=timing.first_t,
         )
         previous_t = float(cols[TIME][-1])
         yield row + lo, _motion(cols, None)

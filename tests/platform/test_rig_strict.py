@@ -232,14 +232,14 @@ def test_the_slowest_actuator_is_the_one_reported() -> None:
 
 
 def test_an_acceleration_limited_move_names_max_acceleration() -> None:
-    # 20 m at 5 m/s (6 s) but at 0.02 m/s²: sqrt(6 D / (0.5 a)) = 110 s.
+    # 20 m at 5 m/s (6 s) but at 0.02 m/s²: sqrt(6 D / (0.5 a)) = 109.5 s, shown rounded up.
     text = move_time_refusal(
         {"park": np.full(6, 20.0)},
         np.full(6, 5.0),
         np.full(6, 0.02),
         ("actuators.max_velocity", "actuators.max_acceleration"),
     )
-    assert text is not None and text.startswith("actuators.max_acceleration: the park move over 20 m would take 110 s")
+    assert text is not None and text.startswith("actuators.max_acceleration: the park move over 20 m would take 109.6 s")
     assert move_time_refusal({"park": np.full(6, 0.6)}, np.full(6, 0.6), np.full(6, 10.0), ("v", "a")) is None
 
 

@@ -1,5 +1,7 @@
 """JSBSim flights: a re-initialisation inside a script is cut off and noted; rate and length bounds."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -114,3 +116,24 @@ def test_a_script_that_outruns_its_end_time_stops_at_the_bound(monkeypatch):
     monkeypatch.setattr(jsbsim_flight, "MAX_FLIGHT_SAMPLES", 2500)
     with pytest.raises(ConfigError, match=r"^duration_s: the flight reached 2,500 samples \(50 s at 50 Hz\)"):
         load_scenario("jsbsim:scripts/c172_cruise_8K.xml", sample_rate_hz=50.0)
+
+
+@pytest.mark.slow
+def test_a_linearising_script_writes_nothing_into_the_working_directory(tmp_path, monkeypatch):
+    """JSBSim's ``simulation/do_linearization`` writes ``<model>_lin.sce`` to the process's cwd: the flight
+    runs in its scratch directory, so the user's directory stays as it was (and the cwd comes back)."""
+    monkeypatch.chdir(tmp_path)
+    load_scenario("jsbsim:scripts/737_cruise_steady_turn_linearize.xml", duration_s=20.0)
+    assert list(tmp_path.iterdir()) == []
+    assert Path.cwd() == tmp_path
+
+
+def test_start_and_duration_count_from_the_flight_start_past_a_dropped_reinit():
+    """--start and --duration are both the flight's clock: the flight is flown for start + duration from
+    its start, and the window is cut on the same clock (clipped by the re-initialisation, not shifted)."""
+    from motionbase.vehicle import load_vehicle_motion, open_vehicle
+
+    motion = load_vehicle_motion(DOUBLET, 100.0, 10.0, start_s=25.0)
+    assert motion.t[0] == pytest.approx(25.0) and motion.t[-1] == pytest.approx(35.0)
+    source = open_vehicle(DOUBLET, start_s=25.0, duration_s=10.0)
+    assert source.n_samples == len(motion)
