@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from motionbase.cueing.report_content import is_washout, washout_table
+from motionbase.cueing.washout_table import is_washout, washout_table
 from motionbase.errors import DataError
 from motionbase.platform.rig import StewartRig
 from motionbase.report.content import Cell, Panel, ReportContent, RigArgument, Series, Table, register_run_kind

@@ -11,8 +11,9 @@ from motionbase.cueing import quality as cq
 from motionbase.cueing.filters import ContinuousFilter
 from motionbase.cueing.perception import DEFAULT_MODEL, perceive, rest_output, vestibular_model
 from motionbase.cueing.pipeline import run_cue, write_cue_run
-from motionbase.cueing.report_content import FALSE_CUE_COLOUR, _quality_table, cue_content, delay_text, filter_terms
+from motionbase.cueing.report_content import FALSE_CUE_COLOUR, _quality_table, cue_content, delay_text
 from motionbase.cueing.washout import load_washout
+from motionbase.cueing.washout_table import filter_terms
 from motionbase.motion import STANDARD_GRAVITY, VehicleMotion
 from motionbase.report.plotly_figures import series_figure
 

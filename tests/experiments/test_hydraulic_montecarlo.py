@@ -94,7 +94,7 @@ def test_small_run_summary_matches_its_table_and_reports(tmp_path):
     assert summary["percentiles"] == written["percentiles"]
 
     # a rerun in the same directory reuses every run and keeps the counts honest
-    again = mc.run_hydraulic_montecarlo(out, variants=6, duration_s=0.5, seed=4, workers=2, report=False)
+    again = mc.run_hydraulic_montecarlo(out, variants=6, duration_s=0.5, seed=4, workers=2, report=False, force=True)
     assert again["reused"] == 12 and again["computed"] == 0
     assert again["percentiles"] == written["percentiles"]
 

@@ -239,7 +239,9 @@ def test_an_acceleration_limited_move_names_max_acceleration() -> None:
         np.full(6, 0.02),
         ("actuators.max_velocity", "actuators.max_acceleration"),
     )
-    assert text is not None and text.startswith("actuators.max_acceleration: the park move over 20 m would take 109.6 s")
+    assert text is not None and text.startswith(
+        "actuators.max_acceleration: the park move over 20 m would take 109.6 s"
+    )
     assert move_time_refusal({"park": np.full(6, 0.6)}, np.full(6, 0.6), np.full(6, 10.0), ("v", "a")) is None
 
 
