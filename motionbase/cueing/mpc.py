@@ -95,8 +95,10 @@ from pydantic import Field
 from motionbase import presets
 from motionbase.cueing.filters import DiscretisationCache, uniform_dt
 from motionbase.cueing.mpc_qp import MPCProblem, block_lengths
+from motionbase.cueing.optimal import ControlWeight, Weight
 from motionbase.cueing.perception import vestibular_model
 from motionbase.cueing.washout import PlatformSample, VehicleSample, sample_vector
+from motionbase.cueing.washout_spec import Gain
 from motionbase.errors import ConfigError, DataError
 from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
 from motionbase.platform.kinematics import inverse_kinematics, jacobian
@@ -649,15 +651,8 @@ def parameters(model: MPCCueing) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- TOML schema and loading
 
-# Ranges of the numbers (the reason is shown in the error a value outside gets).
-# Cost weights (SI units of the weighted quantity): 0 drops the term; beyond 1e8 a weight is a unit slip.
-Weight = Annotated[float, ranged(0.0, 1e8, "", "0 drops the term; above 1e8 a weight swamps every other (a unit slip)")]
-ControlWeight = Annotated[
-    float, ranged(0.0, 1e8, "", "the control needs a positive cost; above 1e8 it is a unit slip", lo_open=True)
-]
-Gain = Annotated[
-    float, ranged(0.0, 2.0, "", "a cueing scales the vehicle's motion down; no published setting amplifies it 2x")
-]
+# Ranges of the numbers (the reason is shown in the error a value outside gets). Weights and gains are the
+# optimal cueing's and the washout's (imported above): one definition each.
 # A margin is the fraction of a limit kept in reserve: half or more leaves the rig no working range.
 Margin = Annotated[
     float, ranged(0.0, 0.5, "", "a margin of half the limit or more leaves no working range", hi_open=True)

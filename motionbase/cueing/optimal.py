@@ -92,6 +92,7 @@ from motionbase.cueing.filters import (
 )
 from motionbase.cueing.perception import VestibularModel, vestibular_model
 from motionbase.cueing.washout import PlatformSample, VehicleSample, platform_outputs, sample_vector
+from motionbase.cueing.washout_spec import Frequency, Gain, Gravity
 from motionbase.errors import ConfigError, DataError
 from motionbase.motion import STANDARD_GRAVITY, PlatformMotion, VehicleMotion
 from motionbase.presets.schema import Spec, ranged, validate
@@ -718,15 +719,7 @@ Weight = Annotated[float, ranged(0.0, 1e8, "", "0 drops the term; above 1e8 a we
 ControlWeight = Annotated[
     float, ranged(0.0, 1e8, "", "the control needs a positive cost; above 1e8 it is a unit slip", lo_open=True)
 ]
-Gain = Annotated[
-    float, ranged(0.0, 2.0, "", "a cueing scales the vehicle's motion down; no published setting amplifies it 2x")
-]
-Frequency = Annotated[
-    float, ranged(0.0, 100.0, "rad/s", "100 rad/s (16 Hz) is beyond any motion platform's bandwidth", lo_open=True)
-]
-Gravity = Annotated[
-    float, ranged(0.0, 100.0, "m/s²", "Jupiter's is 24.8; 100 or more is a unit slip (cm/s²)", lo_open=True)
-]
+# Gains, frequencies and gravity: the classical washout's ranges (washout_spec), one definition.
 Gains = Annotated[list[Gain], Field(min_length=3, max_length=3)]
 
 

@@ -52,7 +52,7 @@ DEFAULT_TILT_RATE_LIMIT_DEG_S = 3.0
 # Scale factors on the vehicle's motion: 0 switches an axis's cue off, 1 passes it unscaled; a washout scales
 # down, and amplifying a vehicle's motion more than 2x is beyond any published classical-washout setting.
 Gain = Annotated[
-    float, ranged(0.0, 2.0, "", "a washout scales the vehicle's motion down; no published setting amplifies it 2x")
+    float, ranged(0.0, 2.0, "", "cueing scales the vehicle's motion down; no published setting amplifies it 2x")
 ]
 # Limit on the scaled specific-force deviation from 1 g, m/s²: 10 g (98 m/s²) is beyond any vehicle a
 # simulator reproduces, so a larger value is a unit slip.

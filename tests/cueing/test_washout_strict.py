@@ -84,7 +84,7 @@ def test_every_numeric_field_refuses_bad_values_naming_itself(field: str, value:
 def test_review_case_c58_a_gain_of_a_million_is_refused_with_the_reason() -> None:
     text = _error(washout_from_dict, _with(HEXAPOD, "input.specific_force_gain", 1e6))
     assert text == (
-        "input.specific_force_gain: must be between 0 and 2 (a washout scales the vehicle's motion down; "
+        "input.specific_force_gain: must be between 0 and 2 (cueing scales the vehicle's motion down; "
         "no published setting amplifies it 2x), got 1e+06"
     )
 
