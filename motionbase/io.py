@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import glob
 import hashlib
 import json
 import os
@@ -98,6 +99,7 @@ def write_atomic(path: str | Path, write: Callable[[Path], object], *, parameter
     # Unique and hidden: two writers of one file never share a temporary, and a
     # leftover of a killed process is recognisable as such (``.NAME.PID.HEX.partial``).
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}{PARTIAL_SUFFIX}")
+    _remove_stale_file_temporaries(path)
     try:
         write(tmp)
         with open(tmp, "rb+") as f:
@@ -221,6 +223,18 @@ def _remove_stale_temporaries(parent: Path, name: str) -> None:
                 entry.unlink(missing_ok=True)
             else:
                 shutil.rmtree(entry, ignore_errors=True)
+
+
+def _remove_stale_file_temporaries(path: Path) -> None:
+    """Remove the ``.NAME.PID.HEX.partial`` of ``path`` that killed writers left (their process is gone)."""
+    try:
+        entries = list(path.parent.glob(f".{glob.escape(path.name)}.*{PARTIAL_SUFFIX}"))
+    except OSError:
+        return
+    for entry in entries:
+        pid = entry.name[len(path.name) + 2 :].split(".", 1)[0]
+        if _FILE_TEMP_RE.match(entry.name) and pid.isdigit() and not _pid_alive(int(pid)):
+            entry.unlink(missing_ok=True)
 
 
 def _is_derived(rel: Path) -> bool:

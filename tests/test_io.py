@@ -1,6 +1,8 @@
 """The one atomic write and the one output-directory check."""
 
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -80,3 +82,17 @@ def test_check_writable_file(tmp_path):
         check_writable_file(tmp_path, parameter="stats")
     with pytest.raises(ConfigError, match="no such directory"):
         check_writable_file(tmp_path / "nope" / "x.json")
+
+
+def test_write_atomic_removes_the_temporaries_killed_writers_left(tmp_path):
+    """A SIGKILL during a write leaves ``.NAME.PID.HEX.partial``; the next write of NAME removes it when its
+    process is gone, and never a live writer's (this process's own pid) or another file's."""
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid = int(dead.stdout)
+    stale = tmp_path / f".report.html.{dead_pid}.0123456789ab.partial"
+    live = tmp_path / f".report.html.{os.getpid()}.0123456789ab.partial"
+    other = tmp_path / f".cue.csv.{dead_pid}.0123456789ab.partial"
+    for p in (stale, live, other):
+        p.write_text("half a file")
+    write_text(tmp_path / "report.html", "<html>")
+    assert not stale.exists() and live.exists() and other.exists()
