@@ -15,6 +15,7 @@ from report_support import manoeuvre
 from motionbase.cueing.pipeline import run_cue, write_cue_run
 from motionbase.cueing.washout import load_washout
 from motionbase.errors import ConfigError, DataError
+from motionbase.io import run_directory
 from motionbase.report import content as report_content_module
 from motionbase.report.content import ReportContent, RigMotion, RotaryMotion, register_run_kind
 from motionbase.report.plotly_figures import USE_COLOURS, use_colour
@@ -27,10 +28,11 @@ DURATION = 12.0  # s, the test manoeuvre's
 
 @pytest.fixture(scope="module")
 def run_dir(electric, tmp_path_factory):
-    out = tmp_path_factory.mktemp("cue")
-    write_cue_run(
-        run_cue(manoeuvre(duration=DURATION), electric, load_washout("paper-000")), out, "parquet", figures=False
-    )
+    out = tmp_path_factory.mktemp("runs") / "cue"
+    with run_directory(out) as tmp:  # as motionbase cue writes it: with its run.json
+        write_cue_run(
+            run_cue(manoeuvre(duration=DURATION), electric, load_washout("paper-000")), tmp, "parquet", figures=False
+        )
     return out
 
 
@@ -439,11 +441,14 @@ def test_cli_ctrl_c_leaves_no_file(run_dir, tmp_path):
     out = tmp_path / "v.mp4"
     args = ["report", str(run_dir), "--video", str(out), "--size", "640x360", "--fps", "50", "--speed", "0.5"]
     proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", *args], stderr=subprocess.PIPE, text=True)
-    partial = tmp_path / "v.mp4.partial"
+
+    def partial():  # write_atomic's temporary: hidden, unique per writer (.v.mp4.PID.HEX.partial)
+        return list(tmp_path.glob(".v.mp4.*.partial"))
+
     deadline = time.monotonic() + 120
-    while not partial.exists() and proc.poll() is None and time.monotonic() < deadline:
+    while not partial() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert partial.exists(), "the render did not start"
+    assert partial(), "the render did not start"
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
