@@ -9,6 +9,7 @@ from collections.abc import Callable
 from motionbase.errors import ConfigError
 from motionbase.live.telemetry.fgnetfdm import encode, record_from_motion
 from motionbase.live.timing import SENDER_SPIN_S, sleep_until
+from motionbase.live.urls import resolve_ipv4
 from motionbase.motion import VehicleMotion
 
 __all__ = ["MAX_SPEED", "MAX_STREAM_RATE_HZ", "MIN_SPEED", "check_stream_options", "resolve_destination",
@@ -55,12 +56,7 @@ def resolve_destination(to: str, parameter: str = "to") -> tuple[str, int]:
     host, _, port = to.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ConfigError(f"{parameter}: expected HOST:PORT with a port from 1 to 65535, got {to!r}")
-    try:
-        infos = socket.getaddrinfo(host, int(port), socket.AF_INET, socket.SOCK_DGRAM)
-    except (OSError, UnicodeError) as err:  # socket.gaierror: "Name or service not known"
-        reason = getattr(err, "strerror", None) or str(err)
-        raise ConfigError(f"{parameter}: cannot resolve host {host!r}: {reason}") from None
-    return infos[0][4][0], int(port)
+    return resolve_ipv4(host, parameter), int(port)
 
 
 def stream_fgnetfdm(

@@ -21,7 +21,7 @@ from urllib.parse import ParseResult
 
 from motionbase.errors import ConfigError
 
-__all__ = ["listen_udp", "host_port", "option_float", "query_float", "split_options"]
+__all__ = ["host_port", "listen_udp", "option_float", "query_float", "resolve_ipv4", "split_options"]
 
 
 def host_port(url: ParseResult, option: str, default_port: int) -> tuple[str, int]:
@@ -102,3 +102,19 @@ def listen_udp(host: str, port: int, option: str) -> socket.socket:
         raise ConfigError(f"{option}: cannot listen on {host}:{port}: {err.strerror or err}") from None
     sock.setblocking(False)
     return sock
+
+
+def resolve_ipv4(host: str, field: str) -> str:
+    """The IPv4 address of ``host`` (a dotted quad as it is); ConfigError naming ``field`` and the host."""
+    try:
+        socket.inet_aton(host)
+        parts = host.split(".")
+        if len(parts) == 4 and all(p.isdigit() and int(p) <= 255 for p in parts):
+            return host
+    except OSError:
+        pass
+    try:
+        return socket.gethostbyname(host)
+    except (OSError, UnicodeError) as err:
+        reason = getattr(err, "strerror", None) or err  # "Name or service not known", not "[Errno -2] ..."
+        raise ConfigError(f"{field}: cannot resolve host {host!r}: {reason}") from None

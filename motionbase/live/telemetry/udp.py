@@ -112,6 +112,7 @@ from dataclasses import asdict, dataclass
 from motionbase.errors import ConfigError
 from motionbase.live.telemetry.plausibility import plausible
 from motionbase.live.telemetry.sample import IMPLAUSIBLE, NO_SAMPLE, TelemetrySample
+from motionbase.live.urls import resolve_ipv4
 
 __all__ = [
     "DEFAULT_MAX_PACKETS_PER_POLL",
@@ -205,23 +206,8 @@ def parse_accept_from(text: str) -> str | tuple[str, int]:
         port = int(port_text)
     if not host:
         raise ConfigError(f"source_filter: {raw!r} has no address; expected IP or IP:PORT (IPv4)")
-    ip = _resolve(host, "source_filter")
+    ip = resolve_ipv4(host, "source_filter")
     return ip if port is None else (ip, port)
-
-
-def _resolve(host: str, field: str) -> str:
-    try:
-        socket.inet_aton(host)
-        parts = host.split(".")
-        if len(parts) == 4 and all(p.isdigit() and int(p) <= 255 for p in parts):
-            return host
-    except OSError:
-        pass
-    try:
-        return socket.gethostbyname(host)
-    except (OSError, UnicodeError) as err:
-        reason = getattr(err, "strerror", None) or err  # "Name or service not known", not "[Errno -2] ..."
-        raise ConfigError(f"{field}: cannot resolve host {host!r}: {reason}") from None
 
 
 # ----------------------------------------------------------------------------- timeline
@@ -368,7 +354,7 @@ class UdpReceiver:
             self._sock.setblocking(False)
             if receive_buffer_bytes is not None:
                 self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, int(receive_buffer_bytes))
-            self._sock.bind((_resolve(host, "source"), int(port)))
+            self._sock.bind((resolve_ipv4(host, "source"), int(port)))
         except ConfigError:
             self._sock.close()
             raise
@@ -390,7 +376,7 @@ class UdpReceiver:
             raise ConfigError(f"source_filter: must be 'IP', 'IP:PORT' or (IP, port), got {source!r}") from None
         if not 1 <= port <= 65535:
             raise ConfigError(f"source_filter: port must be 1-65535, got {port}")
-        return _resolve(str(host), "source_filter"), port
+        return resolve_ipv4(str(host), "source_filter"), port
 
     @property
     def address(self) -> tuple[str, int]:
