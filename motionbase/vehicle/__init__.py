@@ -126,7 +126,7 @@ def load_vehicle_motion(
         record = _fly(vehicle, sample_rate_hz, start_s, duration_s)
         motion = record.motion  # flown for start + duration: the flight's length is the duration
         return motion.slice(slice(*time_window(motion.t, start_s, origin=record.flight_start_s)))
-    from motionbase.vehicle.logfile import ANGULAR_ACCELERATION, open_log, read_motion
+    from motionbase.vehicle.logfile import ANGULAR_ACCELERATION, motion_columns, open_log, read_motion
 
     _check_log_path(vehicle)
     motion = read_motion(vehicle)
@@ -135,7 +135,7 @@ def load_vehicle_motion(
     motion = motion.slice(slice(first, stop))
     if checks is not None:
         log = open_log(vehicle)
-        given = {k: v for k, v in _columns(motion).items() if k in log.columns or k not in ANGULAR_ACCELERATION}
+        given = {k: v for k, v in motion_columns(motion).items() if k in log.columns or k not in ANGULAR_ACCELERATION}
         check_chunk(
             given,
             source=log.source,
@@ -204,7 +204,7 @@ def _open_log_input(spec: str, start_s: float | None, duration_s: float | None, 
     head = logfile.concat_motion(
         [block for _, block in logfile.iter_motion_rows(log, timing, first, head_stop, UNITS_CHECK_ROWS, checks)]
     )
-    warnings = units_warnings(_columns(head), source=log.source)
+    warnings = units_warnings(logfile.motion_columns(head), source=log.source)
     del head
 
     def chunks(rows: int, read_rows: int) -> Iterator[VehicleMotion]:
@@ -212,21 +212,6 @@ def _open_log_input(spec: str, start_s: float | None, duration_s: float | None, 
         return logfile.iter_uniform_motion(blocks, grid, rows)
 
     return VehicleInput(spec, grid.dt, grid.n, warnings=list(warnings), _chunks=chunks)
-
-
-def _columns(motion: VehicleMotion) -> dict[str, np.ndarray]:
-    """A motion as the SI columns of the log schema (what the log checks take)."""
-    from motionbase.vehicle.logfile import ANGULAR_ACCELERATION, ANGULAR_VELOCITY, ATTITUDE, SPECIFIC_FORCE, TIME
-
-    cols = {TIME: motion.t}
-    for names, values in (
-        (SPECIFIC_FORCE, motion.specific_force),
-        (ANGULAR_VELOCITY, motion.angular_velocity),
-        (ANGULAR_ACCELERATION, motion.angular_acceleration),
-        (ATTITUDE, motion.attitude),
-    ):
-        cols.update({name: values[:, k] for k, name in enumerate(names)})
-    return cols
 
 
 def _fly(spec: str, sample_rate_hz: float, start_s: float | None, duration_s: float | None):

@@ -127,6 +127,11 @@ def write_motion(motion: VehicleMotion, path: str | Path) -> Path:
 
 def motion_to_frame(motion: VehicleMotion) -> pd.DataFrame:
     """A DataFrame with the columns of :data:`COLUMNS` (SI units)."""
+    return pd.DataFrame(motion_columns(motion), columns=list(COLUMNS))
+
+
+def motion_columns(motion: VehicleMotion) -> dict[str, np.ndarray]:
+    """The motion as the SI columns of the log schema, :data:`COLUMNS` (what the log checks take)."""
     data = {TIME: motion.t}
     for names, arr in (
         (SPECIFIC_FORCE, motion.specific_force),
@@ -136,7 +141,7 @@ def motion_to_frame(motion: VehicleMotion) -> pd.DataFrame:
     ):
         for i, name in enumerate(names):
             data[name] = arr[:, i]
-    return pd.DataFrame(data, columns=list(COLUMNS))
+    return data
 
 
 def motion_from_frame(frame: pd.DataFrame, source: str = "data", line_offset: int | None = None) -> VehicleMotion:
