@@ -58,9 +58,13 @@ def wait_for_loop(proc, out, timeout=300.0):
 
 
 def wait_for_file(path, timeout=300.0):
-    """Until an in-process drive has opened its file sink (its loop starts next)."""
+    """Until an in-process drive's loop has run: its file sink holds a first row (not only its header lines).
+
+    The sink is opened before the loop's set-up, which on a loaded machine can take a second; the first row
+    is the loop itself.
+    """
     deadline = time.monotonic() + timeout
-    while not path.exists():
+    while not (path.exists() and any(line[:1].isdigit() for line in path.read_text().splitlines())):
         assert time.monotonic() < deadline
         time.sleep(0.01)
 
